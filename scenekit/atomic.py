@@ -1,0 +1,66 @@
+"""Atomic file writes: temp file in the target folder, fsync, ``os.replace``, fsync the folder."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import IO
+
+
+def _fsync_dir(folder: Path) -> None:
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:  # pragma: no cover - not every platform can open a folder
+        return
+    try:
+        os.fsync(fd)
+    except OSError:  # pragma: no cover
+        pass
+    finally:
+        os.close(fd)
+
+
+@contextlib.contextmanager
+def atomic_open(dest: Path | str, mode: str = "wb", *, keep_mode: bool = True) -> Iterator[IO[bytes]]:
+    """Open a temporary file next to ``dest``; on a clean exit it replaces ``dest`` atomically.
+
+    On an exception the temporary file is removed and ``dest`` is left as it was. When
+    ``dest`` exists and ``keep_mode`` is true its permission bits are copied.
+    """
+    if "b" not in mode or "w" not in mode:
+        raise ValueError("atomic_open writes binary files only: use mode 'wb'")
+    dest = Path(dest)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp_name = tempfile.mkstemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".tmp")
+    tmp = Path(tmp_name)
+    try:
+        with os.fdopen(fd, mode) as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        if keep_mode and dest.exists():
+            os.chmod(tmp, dest.stat().st_mode & 0o7777)
+        else:
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, dest)
+        _fsync_dir(dest.parent)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+        raise
+
+
+def write_bytes_atomic(dest: Path | str, data: bytes) -> None:
+    """Write ``data`` to ``dest`` atomically."""
+    with atomic_open(dest) as fh:
+        fh.write(data)
+
+
+def write_text_atomic(dest: Path | str, text: str, encoding: str = "utf-8") -> None:
+    """Write ``text`` to ``dest`` atomically (no newline translation)."""
+    write_bytes_atomic(dest, text.encode(encoding))

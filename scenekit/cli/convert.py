@@ -1,0 +1,69 @@
+"""``scenekit convert``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.markup import escape
+
+from scenekit.cli.options import err_console, fail, parse_frequency, parse_params
+from scenekit.errors import ScenekitError
+
+
+def convert(
+    src: Annotated[Path, typer.Argument(help="Mitsuba 3 XML scene to read.", show_default=False)],
+    out: Annotated[Path, typer.Option("-o", "--out", help="Scene dir to write.", show_default=False)],
+    default_material: Annotated[
+        str | None,
+        typer.Option(
+            "--default-material",
+            help="ITU type for shapes without a radio material (e.g. concrete); "
+            "without it such shapes are an error.",
+        ),
+    ] = None,
+    frequency: Annotated[
+        str, typer.Option("--frequency", "-f", help="Check materials at this frequency (3.5e9, 28GHz).")
+    ] = "3.5GHz",
+    param: Annotated[
+        list[str] | None, typer.Option("--param", "-p", help="NAME=VALUE for $NAME in the XML (repeatable).")
+    ] = None,
+    force: Annotated[bool, typer.Option("--force", help="Replace OUT if it is a scene dir.")] = False,
+) -> None:
+    """Normalise any Mitsuba XML scene into a scene dir.
+
+    The scene dir has scene.xml (explicit itu-radio-material / radio-material bsdfs, shape
+    ids mesh-<name>), meshes/<name>.ply (binary, metres) and scene.json (per-object
+    material, thickness and provenance). Legacy mat-itu_* bsdfs, obj/serialized meshes,
+    cube/rectangle primitives, to_world transforms, <default>/$param and <include> are
+    resolved. Nothing is written when anything is wrong.
+
+    Example: scenekit convert blender_export.xml -o scenes/office --default-material concrete
+    """
+    from scenekit.convert import convert_xml
+    from scenekit.materials.itu import load_itu_table
+    from scenekit.scene.model import RadioMaterialSpec
+
+    f_hz = parse_frequency(frequency)
+    console = err_console()
+    try:
+        table = load_itu_table()
+        spec = None
+        if default_material is not None:
+            spec = RadioMaterialSpec(kind="itu", itu_type=table.get(default_material).name)
+        report = convert_xml(
+            src, out, params=parse_params(param or []), default_material=spec,
+            frequency_hz=f_hz, overwrite=force, table=table,
+        )
+    except ScenekitError as exc:
+        raise fail(exc) from None
+    for change in report.changes:
+        console.print(f"  changed: {escape(change)}")
+    n = len(report.scene.objects)
+    console.print(f"wrote {escape(str(out))}: {n} objects, {len(report.changes)} changes")
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``convert`` to the app."""
+    app.command("convert")(convert)

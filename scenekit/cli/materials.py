@@ -1,0 +1,159 @@
+"""``scenekit materials``: the ITU table and batch assignment by naming rules."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.markup import escape
+from rich.table import Table
+
+from scenekit.cli.options import err_console, fail, parse_frequency
+from scenekit.errors import ScenekitError
+
+materials_app = typer.Typer(
+    help="ITU-R P.2040 materials: print the table, assign materials by object names.",
+    no_args_is_help=True,
+)
+
+
+@materials_app.command("table")
+def table_cmd(
+    frequency: Annotated[
+        str | None,
+        typer.Option("--frequency", "-f", help="Show eps_r and sigma at this frequency (3.5e9, 28GHz)."),
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Machine-readable JSON on stdout.")] = False,
+) -> None:
+    """Print the ITU-R P.2040 material table with its valid bands.
+
+    With --frequency, each material's relative permittivity and conductivity [S/m] at
+    that frequency, or "undefined" where the ITU fit has no band (Sionna refuses those).
+    """
+    from scenekit.materials.itu import load_itu_table
+
+    f_hz = parse_frequency(frequency) if frequency else None
+    try:
+        table = load_itu_table()
+    except ScenekitError as exc:
+        raise fail(exc) from None
+    rows = []
+    for name in table.names():
+        mat = table.get(name)
+        row: dict[str, object] = {"material": name, "bands": mat.describe_bands()}
+        if f_hz is not None:
+            band = mat.band_at(f_hz)
+            if band is None:
+                row.update(defined=False, relative_permittivity=None, conductivity_s_per_m=None)
+            else:
+                eps, sigma = band.evaluate(f_hz)
+                row.update(defined=True, relative_permittivity=eps, conductivity_s_per_m=sigma)
+        rows.append(row)
+    if as_json:
+        doc = {"table_version": table.version, "frequency_hz": f_hz, "materials": rows}
+        sys.stdout.write(json.dumps(doc, indent=2) + "\n")
+        return
+    title = f"ITU-R P.2040 materials ({table.version})"
+    if f_hz is not None:
+        title += f" at {f_hz / 1e9:g} GHz"
+    out = Table(title=title)
+    out.add_column("material")
+    out.add_column("valid bands")
+    if f_hz is not None:
+        out.add_column("eps_r", justify="right")
+        out.add_column("sigma [S/m]", justify="right")
+    for row in rows:
+        cells = [str(row["material"]), str(row["bands"])]
+        if f_hz is not None:
+            if row["defined"]:
+                cells += [f"{row['relative_permittivity']:.4g}", f"{row['conductivity_s_per_m']:.4g}"]
+            else:
+                cells += ["[red]undefined[/red]", ""]
+        out.add_row(*cells)
+    from rich.console import Console
+
+    Console().print(out)
+
+
+@materials_app.command("assign")
+def assign_cmd(
+    scene_path: Annotated[
+        Path, typer.Argument(metavar="SCENE", help="Scene dir (or a Mitsuba XML file).", show_default=False)
+    ],
+    out: Annotated[Path, typer.Option("-o", "--out", help="Scene dir to write.", show_default=False)],
+    rules: Annotated[
+        list[Path] | None,
+        typer.Option("--rules", "-r", help="Extra naming-rules TOML, tried before the defaults (repeatable)."),
+    ] = None,
+    frequency: Annotated[
+        str, typer.Option("--frequency", "-f", help="Pick the first rule material valid here.")
+    ] = "3.5GHz",
+    only_unassigned: Annotated[
+        bool, typer.Option("--only-unassigned", help="Touch only objects without a material (or a default one).")
+    ] = False,
+    force: Annotated[
+        bool, typer.Option("--force", help="Override user/checker decisions and replace OUT.")
+    ] = False,
+) -> None:
+    """Assign materials to every object whose name matches a naming rule.
+
+    Rules are ordered regex patterns (English, German, Chinese: wall/Wand/墙, window/
+    Fenster/窗户, ...) mapping a name to a category, ITU materials in order of preference
+    and a thickness. Each decision is recorded in scene.json with the rule that made it;
+    unmatched objects are listed. Running it again on its output changes nothing.
+
+    Example: scenekit materials assign scenes/office -o scenes/office --force -f 28GHz
+    """
+    from scenekit.convert import check_materials, xml_to_scene
+    from scenekit.materials.assign import assign_materials
+    from scenekit.materials.itu import load_itu_table
+    from scenekit.materials.rules import load_naming_rules
+    from scenekit.scene.mitsuba_xml import read_mitsuba_xml
+    from scenekit.scene.scenedir import MeshSource, mesh_sources, read_scene_dir, write_scene_dir
+
+    f_hz = parse_frequency(frequency)
+    console = err_console()
+    try:
+        table = load_itu_table()
+        naming = load_naming_rules(rules or [])
+        meshes: dict[str, MeshSource]
+        if scene_path.is_file() and scene_path.suffix.lower() == ".xml":
+            scene, meshes, _ = xml_to_scene(read_mitsuba_xml(scene_path), allow_unassigned=True)
+        else:
+            scene = read_scene_dir(scene_path)
+            meshes = mesh_sources(scene, scene_path)
+        result = assign_materials(
+            scene, naming, table, f_hz, force=force, only_unassigned=only_unassigned
+        )
+        still = [o.name for o in result.scene.objects if o.material is None]
+        if still:
+            raise ScenekitError(
+                f"{len(still)} objects still have no material: {', '.join(still[:8])}",
+                path=scene_path,
+                hint="add a rule for them with --rules FILE",
+            )
+        check_materials(result.scene, table, f_hz, scene_path)
+        same_place = out.resolve() == scene_path.resolve()
+        write_scene_dir(result.scene, meshes, out, overwrite=force or same_place)
+    except ScenekitError as exc:
+        raise fail(exc) from None
+    for name, rule_id, label in result.assigned:
+        console.print(f"  {escape(name)}: {escape(label)} (rule {escape(rule_id)})")
+    for name, rule_id in result.no_valid_material:
+        console.print(f"  [yellow]{escape(name)}: rule {escape(rule_id)} has no material valid at "
+                      f"{f_hz / 1e9:g} GHz; left as it was[/yellow]")
+    if result.unmatched:
+        shown = ", ".join(result.unmatched[:20]) + (" ..." if len(result.unmatched) > 20 else "")
+        console.print(f"[yellow]unmatched ({len(result.unmatched)}):[/yellow] {escape(shown)}")
+    console.print(
+        f"wrote {escape(str(out))}: {len(result.assigned)} assigned, {len(result.unchanged)} unchanged, "
+        f"{len(result.kept)} kept, {len(result.unmatched)} unmatched"
+    )
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``materials`` group to the app."""
+    app.add_typer(materials_app, name="materials")

@@ -1,0 +1,53 @@
+"""Shared CLI option parsing (frequencies with units, key=value params) and consoles."""
+
+from __future__ import annotations
+
+import re
+import sys
+
+import typer
+from rich.console import Console
+
+from scenekit.errors import ScenekitError
+
+_FREQ = re.compile(r"^\s*([0-9]*\.?[0-9]+(?:[eE][+-]?[0-9]+)?)\s*([kMGT]?Hz)?\s*$", re.IGNORECASE)
+_SCALE = {"": 1.0, "hz": 1.0, "khz": 1e3, "mhz": 1e6, "ghz": 1e9, "thz": 1e12}
+MIN_FREQUENCY_HZ = 1e6
+MAX_FREQUENCY_HZ = 1e12
+
+
+def parse_frequency(text: str) -> float:
+    """``"3.5e9"``, ``"3.5GHz"``, ``"700 MHz"`` -> Hz; a typer error for anything else."""
+    m = _FREQ.match(text)
+    if not m:
+        raise typer.BadParameter(f"{text!r} is not a frequency; write e.g. 3.5e9 or 28GHz")
+    value = float(m.group(1)) * _SCALE[(m.group(2) or "").lower()]
+    if not MIN_FREQUENCY_HZ <= value <= MAX_FREQUENCY_HZ:
+        raise typer.BadParameter(
+            f"{value:g} Hz is outside 1 MHz .. 1 THz (did you mean {text}GHz?)"
+            if m.group(2) is None and value < MIN_FREQUENCY_HZ
+            else f"{value:g} Hz is outside 1 MHz .. 1 THz"
+        )
+    return value
+
+
+def parse_params(items: list[str]) -> dict[str, str]:
+    """``["name=value", ...]`` -> dict, for Mitsuba ``$param`` substitution."""
+    out: dict[str, str] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise typer.BadParameter(f"{item!r} is not NAME=VALUE")
+        out[key] = value
+    return out
+
+
+def err_console() -> Console:
+    """Rich console on stderr for human messages and progress (never machine output)."""
+    return Console(stderr=True, highlight=False)
+
+
+def fail(err: ScenekitError) -> typer.Exit:
+    """Print a user error as one line on stderr and return the ``typer.Exit`` to raise."""
+    sys.stderr.write(f"error: {err.one_line()}\n")
+    return typer.Exit(err.exit_code)

@@ -1,0 +1,165 @@
+"""``scenekit convert``: any Mitsuba XML scene Sionna could read -> a normalised scene dir."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from scenekit.errors import FrequencyError, MaterialError
+from scenekit.materials.itu import DEFAULT_FREQUENCY_HZ, ItuTable, load_itu_table
+from scenekit.scene.mesh_io import Faces, Vertices, read_mesh, validate_mesh
+from scenekit.scene.mitsuba_xml import XmlScene, XmlShape, read_mitsuba_xml
+from scenekit.scene.model import Provenance, RadioMaterialSpec, Scene, SceneObject
+from scenekit.scene.scenedir import MESH_DIR, MeshSource, write_scene_dir
+
+_CUBE_V = np.array(
+    [[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=np.float32
+)
+_CUBE_F = np.array(
+    [[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+     [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]],
+    dtype=np.int64,
+)
+_RECT_V = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], dtype=np.float32)
+_RECT_F = np.array([[0, 1, 2], [0, 2, 3]], dtype=np.int64)
+
+
+@dataclass
+class ConvertReport:
+    """What ``convert`` produced and what it had to change on the way."""
+
+    scene: Scene
+    out: Path
+    changes: list[str] = field(default_factory=list)
+
+
+def shape_geometry(shape: XmlShape) -> tuple[Vertices, Faces]:
+    """The shape's triangles in world coordinates [m] (``to_world`` applied)."""
+    if shape.shape_type == "cube":
+        vertices, faces = _CUBE_V.copy(), _CUBE_F.copy()
+    elif shape.shape_type == "rectangle":
+        vertices, faces = _RECT_V.copy(), _RECT_F.copy()
+    else:
+        assert shape.mesh_path is not None
+        vertices, faces = read_mesh(shape.mesh_path, shape.shape_index)
+    if shape.to_world is not None:
+        m = shape.to_world
+        vertices = (vertices.astype(np.float64) @ m[:3, :3].T + m[:3, 3]).astype(np.float32)
+        if np.linalg.det(m[:3, :3]) < 0:  # a mirror flips the winding; keep normals outward
+            faces = faces[:, ::-1].copy()
+    validate_mesh(vertices, faces, shape.mesh_path)
+    return vertices, faces
+
+
+def check_materials(
+    scene: Scene,
+    table: ItuTable,
+    frequency_hz: float,
+    source: Path | None = None,
+    lines: Mapping[str, int] | None = None,
+) -> None:
+    """Every ITU material must exist and be defined at ``frequency_hz`` and at load time.
+
+    ``lines`` maps object names to the XML line that defines their material, for errors.
+    """
+    lines = lines or {}
+    checks = [frequency_hz] if frequency_hz == DEFAULT_FREQUENCY_HZ else [frequency_hz, DEFAULT_FREQUENCY_HZ]
+    for obj in scene.objects:
+        spec = obj.material
+        if spec is None or spec.kind != "itu":
+            continue
+        try:
+            mat = table.get(spec.itu_type or "")
+        except MaterialError as exc:  # add where it was found; keep the did-you-mean
+            raise MaterialError(
+                f"object \"{obj.name}\": {exc.message}", path=source,
+                line=lines.get(obj.name), hint=exc.hint,
+            ) from None
+        for f in checks:
+            if not mat.is_defined_at(f):
+                at_load = f == DEFAULT_FREQUENCY_HZ and f != frequency_hz
+                raise FrequencyError(
+                    f"object \"{obj.name}\": ITU material \"{mat.name}\" is not defined at "
+                    f"{f / 1e9:g} GHz (valid: {mat.describe_bands()})"
+                    + (" and Sionna RT 2.2 evaluates materials at 3.5 GHz when it loads XML" if at_load else ""),
+                    path=source,
+                    line=lines.get(obj.name),
+                    hint="pick a material valid at that frequency, or a custom radio-material",
+                )
+
+
+def xml_to_scene(
+    xml: XmlScene,
+    default_material: RadioMaterialSpec | None = None,
+    *,
+    allow_unassigned: bool = False,
+) -> tuple[Scene, dict[str, MeshSource], list[str]]:
+    """Build the scene model and the meshes from a parsed XML scene.
+
+    Shapes without a radio material get ``default_material``; without one they are an
+    error, unless ``allow_unassigned`` (they are then left without a material, for the
+    naming rules to fill in).
+    """
+    objects: list[SceneObject] = []
+    meshes: dict[str, MeshSource] = {}
+    changes = list(xml.changes)
+    unassigned: list[XmlShape] = []
+    for shape in xml.shapes:
+        spec = shape.material.spec if shape.material is not None else None
+        if spec is not None and shape.material is not None:
+            provenance = Provenance(
+                decided_by="source", rule=shape.material.id,
+                detail=f"bsdf \"{shape.material.id}\" in {xml.path.name}",
+            )
+            preferred: str | None = shape.material.id
+        elif default_material is not None:
+            spec, preferred = default_material, None
+            what = f"non-radio bsdf \"{shape.material.id}\"" if shape.material else "no bsdf"
+            provenance = Provenance(decided_by="default", detail=f"{what} in {xml.path.name}; --default-material")
+            changes.append(f"shape \"{shape.name}\": {what}, given the default material {spec.label()}")
+        else:
+            unassigned.append(shape)
+            if not allow_unassigned:
+                continue
+            provenance, preferred = None, None
+        if shape.shape_type != "ply" or shape.to_world is not None:
+            changes.append(f"shape \"{shape.name}\": {shape.shape_type} geometry written as PLY")
+        meshes[shape.name] = shape_geometry(shape)
+        objects.append(
+            SceneObject(
+                name=shape.name, mesh=f"{MESH_DIR}/{shape.name}.ply", material=spec,
+                material_name=preferred, provenance=provenance,
+            )
+        )
+    if unassigned and not allow_unassigned:
+        first = unassigned[0]
+        what = f"non-radio bsdf \"{first.material.id}\" ({first.material.bsdf_type})" if first.material else "no bsdf"
+        raise MaterialError(
+            f"{len(unassigned)} shapes have no radio material; first: \"{first.name}\" with {what}",
+            path=xml.path, line=first.line,
+            hint="Sionna RT rejects them: name the bsdf mat-itu_<type>, use an itu-radio-material, "
+            "or pass --default-material concrete and refine with `scenekit materials assign`",
+        )
+    return Scene(source=str(xml.path), objects=tuple(objects)), meshes, changes
+
+
+def convert_xml(
+    src: Path,
+    out: Path,
+    *,
+    params: Mapping[str, str] | None = None,
+    default_material: RadioMaterialSpec | None = None,
+    frequency_hz: float = DEFAULT_FREQUENCY_HZ,
+    overwrite: bool = False,
+    table: ItuTable | None = None,
+) -> ConvertReport:
+    """Read ``src``, check it, and write the scene dir ``out`` (all or nothing)."""
+    xml = read_mitsuba_xml(src, params)
+    scene, meshes, changes = xml_to_scene(xml, default_material)
+    lines = {s.name: s.material.line for s in xml.shapes if s.material is not None}
+    check_materials(scene, table or load_itu_table(), frequency_hz, Path(src), lines)
+    write_scene_dir(scene, meshes, out, overwrite=overwrite)
+    return ConvertReport(scene=scene, out=out, changes=changes)

@@ -1,0 +1,88 @@
+"""Batch material assignment by naming-convention rules, with provenance."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from scenekit.materials.itu import ItuTable
+from scenekit.materials.rules import NamingRules
+from scenekit.scene.model import Provenance, RadioMaterialSpec, Scene, SceneObject
+
+PROTECTED = ("user", "checker")
+"""Decisions a rule never overrides unless forced."""
+
+
+@dataclass
+class AssignResult:
+    """The new scene and what happened to each object."""
+
+    scene: Scene
+    assigned: list[tuple[str, str, str]] = field(default_factory=list)  # (object, rule id, label)
+    unchanged: list[str] = field(default_factory=list)  # already as the rule says
+    kept: list[str] = field(default_factory=list)  # protected decisions left alone
+    unmatched: list[str] = field(default_factory=list)
+    no_valid_material: list[tuple[str, str]] = field(default_factory=list)  # (object, rule id)
+
+
+def assign_materials(
+    scene: Scene,
+    rules: NamingRules,
+    table: ItuTable,
+    frequency_hz: float,
+    *,
+    force: bool = False,
+    only_unassigned: bool = False,
+) -> AssignResult:
+    """Give every object whose name matches a rule that rule's material and thickness.
+
+    The first material of the rule that is defined at ``frequency_hz`` [Hz] is used. Objects
+    decided by a person or a checker are kept unless ``force``; with ``only_unassigned``
+    only objects without a material (or with a ``default`` one) are touched. Running it
+    again on its own output changes nothing.
+    """
+    result = AssignResult(scene=scene)
+    objects: list[SceneObject] = []
+    for obj in scene.objects:
+        match = rules.match(obj.name)
+        decided = obj.provenance.decided_by if obj.provenance else None
+        if match is None:
+            result.unmatched.append(obj.name)
+            objects.append(obj)
+            continue
+        if (decided in PROTECTED and not force) or (
+            only_unassigned and obj.material is not None and decided != "default"
+        ):
+            result.kept.append(obj.name)
+            objects.append(obj)
+            continue
+        rule = match.rule
+        itu_type = rule.material_at(frequency_hz, table)
+        if itu_type is None:
+            result.no_valid_material.append((obj.name, rule.id))
+            objects.append(obj)
+            continue
+        old = obj.material
+        spec = RadioMaterialSpec(
+            kind="itu",
+            itu_type=itu_type,
+            thickness_m=rule.thickness_m,
+            scattering_coefficient=old.scattering_coefficient if old else 0.0,
+            xpd_coefficient=old.xpd_coefficient if old else 0.0,
+        )
+        provenance = Provenance(
+            decided_by="rule",
+            rule=rule.id,
+            detail=f"name matches /{match.pattern}/ ({rule.source}); "
+            f"{itu_type} is the rule's first material valid at {frequency_hz / 1e9:g} GHz",
+        )
+        new = obj.model_copy(
+            update={"material": spec, "category": rule.category, "provenance": provenance,
+                    "material_name": None}
+        )
+        if new == obj:
+            result.unchanged.append(obj.name)
+        else:
+            result.assigned.append((obj.name, rule.id, spec.label()))
+        objects.append(new)
+    result.scene = scene.model_copy(update={"objects": tuple(objects)})
+    return result

@@ -1,0 +1,1 @@
+"""scenekit.materials.checkers."""

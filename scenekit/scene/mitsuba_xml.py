@@ -1,0 +1,416 @@
+"""Read Mitsuba 3 XML scenes the way Sionna RT 2.2 reads them, safely.
+
+Accepts what people have: Sionna's bundled scenes, Blender / Mitsuba add-on exports with
+``mat-itu_*`` visual bsdfs, ``radio-material`` custom bsdfs, ply/obj/serialized meshes,
+``cube``/``rectangle`` primitives, ``to_world`` transforms, ``<default>``/``$param``
+substitution, ``<include>`` and ``<ref>``. Everything that Sionna would reject, or that is
+unsafe (paths escaping the scene folder, DTDs, entities), is a :class:`ScenekitError`
+naming the file and line.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+from lxml import etree
+
+from scenekit.errors import MaterialError, MeshError, SceneFormatError, UnsafeSceneError
+from scenekit.scene.mesh_io import MESH_SUFFIXES
+from scenekit.scene.model import RadioMaterialSpec
+from scenekit.scene.xmlsafe import parse_xml_file
+
+RADIO_BSDFS = ("itu-radio-material", "radio-material", "absorber-radio-material")
+MESH_SHAPES = ("ply", "obj", "serialized")
+PRIMITIVE_SHAPES = ("cube", "rectangle")
+ANALYTIC_SHAPES = ("sphere", "disk", "cylinder")
+MAX_INCLUDE_DEPTH = 8
+_PARAM = re.compile(r"\$([A-Za-z_][A-Za-z0-9_]*)")
+
+Matrix = npt.NDArray[np.float64]
+
+
+@dataclass
+class XmlMaterial:
+    """A top-level or shape-nested bsdf, as Sionna will interpret it."""
+
+    id: str
+    bsdf_type: str
+    line: int
+    spec: RadioMaterialSpec | None  # None: not a radio material and no ITU naming
+    notes: list[str] = field(default_factory=list)
+
+
+@dataclass
+class XmlShape:
+    """One ``<shape>``: its object name, geometry source and material."""
+
+    name: str
+    shape_id: str | None
+    shape_type: str
+    line: int
+    mesh_path: Path | None = None  # absolute, inside the scene folder
+    mesh_ref: str | None = None  # as written in the XML
+    shape_index: int = 0
+    to_world: Matrix | None = None
+    material: XmlMaterial | None = None
+
+
+@dataclass
+class XmlScene:
+    """A parsed scene file."""
+
+    path: Path
+    version: str
+    materials: dict[str, XmlMaterial]
+    shapes: list[XmlShape]
+    changes: list[str] = field(default_factory=list)
+
+
+def object_name(shape_id: str) -> str:
+    """Sionna's object name for a shape id: the id without a ``mesh-`` prefix."""
+    return shape_id[5:] if shape_id.startswith("mesh-") else shape_id
+
+
+def material_name(bsdf_id: str) -> str:
+    """Sionna's material name for a bsdf id: the id without a ``mat-`` prefix."""
+    return bsdf_id[4:] if bsdf_id.startswith("mat-") else bsdf_id
+
+
+def legacy_itu_type(bsdf_id: str) -> str | None:
+    """The ITU type encoded in a legacy id (``mat-itu_concrete`` -> ``concrete``), if any."""
+    name = material_name(bsdf_id)
+    if name.startswith(("itu_", "itu-")):
+        return name[4:]
+    return None
+
+
+class _Reader:
+    def __init__(self, path: Path, params: Mapping[str, str]) -> None:
+        self.path = path
+        self.folder = path.parent.resolve()
+        self.cli_params = dict(params)
+        self.params: dict[str, str] = {}
+        self.materials: dict[str, XmlMaterial] = {}
+        self.shapes: list[XmlShape] = []
+        self.changes: list[str] = []
+        self.file = path
+
+    # -- helpers ------------------------------------------------------------------------
+    def err(self, cls: type[SceneFormatError], msg: str, elem: etree._Element, hint: str = "") -> SceneFormatError:
+        return cls(msg, path=self.file, line=elem.sourceline, hint=hint or None)
+
+    def attr(self, elem: etree._Element, name: str) -> str | None:
+        raw = elem.get(name)
+        if raw is None:
+            return None
+
+        def sub(m: re.Match[str]) -> str:
+            key = m.group(1)
+            if key in self.cli_params:
+                return self.cli_params[key]
+            if key in self.params:
+                return self.params[key]
+            raise self.err(
+                SceneFormatError,
+                f"unresolved parameter ${key} in {elem.tag} {name}=\"{raw}\"",
+                elem,
+                hint=f'add <default name="{key}" value="..."/> or pass --param {key}=VALUE',
+            )
+
+        return _PARAM.sub(sub, raw)
+
+    def req(self, elem: etree._Element, name: str) -> str:
+        value = self.attr(elem, name)
+        if value is None:
+            raise self.err(SceneFormatError, f"<{elem.tag}> lacks the '{name}' attribute", elem)
+        return value
+
+    def number(self, elem: etree._Element, name: str = "value") -> float:
+        text = self.req(elem, name)
+        try:
+            value = float(text)
+        except ValueError:
+            raise self.err(SceneFormatError, f"{name}=\"{text}\" is not a number", elem) from None
+        if not math.isfinite(value):
+            raise self.err(SceneFormatError, f"{name}=\"{text}\" is not finite", elem)
+        return value
+
+    def vector(self, elem: etree._Element, name: str = "value") -> list[float]:
+        text = self.req(elem, name)
+        try:
+            values = [float(v) for v in text.replace(",", " ").split()]
+        except ValueError:
+            raise self.err(SceneFormatError, f"{name}=\"{text}\" is not a list of numbers", elem) from None
+        if not all(math.isfinite(v) for v in values):
+            raise self.err(SceneFormatError, f"{name}=\"{text}\" has non-finite numbers", elem)
+        return values
+
+    def props(self, elem: etree._Element) -> dict[str, tuple[str, etree._Element]]:
+        """Named property children: name -> (tag, element)."""
+        out: dict[str, tuple[str, etree._Element]] = {}
+        for child in elem:
+            if isinstance(child.tag, str) and child.get("name") is not None:
+                out[self.req(child, "name")] = (child.tag, child)
+        return out
+
+    def inside(self, ref: str, elem: etree._Element, what: str) -> Path:
+        """Resolve ``ref`` against the scene folder; refuse anything that escapes it."""
+        candidate = Path(ref)
+        full = (candidate if candidate.is_absolute() else self.folder / candidate).resolve()
+        if not full.is_relative_to(self.folder):
+            raise self.err(
+                UnsafeSceneError,
+                f"{what} path \"{ref}\" escapes the scene folder {self.folder}",
+                elem,
+                hint="keep meshes and includes inside the scene's folder",
+            )
+        return full
+
+    # -- materials ----------------------------------------------------------------------
+    def material(self, elem: etree._Element) -> XmlMaterial:
+        bsdf_type = self.req(elem, "type")
+        bsdf_id = self.attr(elem, "id") or self.attr(elem, "name")
+        if not bsdf_id:
+            raise self.err(
+                SceneFormatError, "bsdf without an id", elem,
+                hint='Sionna RT requires an id on every bsdf, e.g. id="concrete"',
+            )
+        props = self.props(elem)
+        notes: list[str] = []
+
+        def fnum(key: str, default: float) -> float:
+            if key not in props:
+                return default
+            return self.number(props[key][1])
+
+        color: tuple[float, float, float] | None = None
+        for key in ("color", "reflectance", "base_color"):
+            found = elem.find(f".//rgb[@name='{key}']")
+            if found is not None:
+                rgb = self.vector(found)
+                if len(rgb) == 1:
+                    rgb = rgb * 3
+                if len(rgb) == 3:
+                    color = (rgb[0], rgb[1], rgb[2])
+                break
+        legacy = legacy_itu_type(bsdf_id)
+        spec: RadioMaterialSpec | None
+        try:
+            if legacy is not None:
+                itu_type = legacy
+                if "type" in props and props["type"][0] == "string":
+                    itu_type = self.req(props["type"][1], "value")
+                if bsdf_type != "itu-radio-material":
+                    notes.append(f"legacy name: {bsdf_type} bsdf becomes itu-radio-material {itu_type}")
+                if "scattering_coefficient" in props:
+                    notes.append("scattering_coefficient dropped (Sionna ignores it on legacy ids)")
+                spec = RadioMaterialSpec(
+                    kind="itu", itu_type=itu_type, thickness_m=fnum("thickness", 0.1), color=color
+                )
+            elif bsdf_type == "itu-radio-material":
+                if "type" not in props:
+                    raise self.err(
+                        MaterialError, f"itu-radio-material \"{bsdf_id}\" has no <string name=\"type\">", elem,
+                        hint='add e.g. <string name="type" value="concrete"/>',
+                    )
+                spec = RadioMaterialSpec(
+                    kind="itu",
+                    itu_type=self.req(props["type"][1], "value"),
+                    thickness_m=fnum("thickness", 0.1),
+                    scattering_coefficient=fnum("scattering_coefficient", 0.0),
+                    xpd_coefficient=fnum("xpd_coefficient", 0.0),
+                    color=color,
+                )
+            elif bsdf_type == "radio-material":
+                spec = RadioMaterialSpec(
+                    kind="custom",
+                    relative_permittivity=fnum("relative_permittivity", 1.0),
+                    conductivity_s_per_m=fnum("conductivity", 0.0),
+                    thickness_m=fnum("thickness", 0.1),
+                    scattering_coefficient=fnum("scattering_coefficient", 0.0),
+                    xpd_coefficient=fnum("xpd_coefficient", 0.0),
+                    color=color,
+                )
+            elif bsdf_type == "absorber-radio-material":
+                spec = RadioMaterialSpec(kind="absorber", color=color)
+            else:
+                spec = None
+        except ValueError as exc:  # pydantic range checks
+            first = exc.errors()[0] if hasattr(exc, "errors") else {"msg": str(exc), "loc": ()}
+            where = ".".join(str(p) for p in first.get("loc", ()))
+            raise self.err(
+                MaterialError, f"bsdf \"{bsdf_id}\": {where} {first['msg']}".replace("  ", " "), elem
+            ) from None
+        return XmlMaterial(id=bsdf_id, bsdf_type=bsdf_type, line=elem.sourceline or 0, spec=spec, notes=notes)
+
+    # -- transforms ---------------------------------------------------------------------
+    def transform(self, elem: etree._Element) -> Matrix:
+        m = np.eye(4)
+        for op in elem:
+            if not isinstance(op.tag, str):
+                continue
+            step = np.eye(4)
+            if op.tag == "translate":
+                if op.get("value") is not None:
+                    v = self.vector(op)
+                else:
+                    v = [float(self.attr(op, k) or 0) for k in ("x", "y", "z")]
+                step[:3, 3] = v[:3]
+            elif op.tag == "scale":
+                if op.get("value") is not None:
+                    v = self.vector(op)
+                    v = v * 3 if len(v) == 1 else v
+                else:
+                    v = [float(self.attr(op, k) or 1) for k in ("x", "y", "z")]
+                step[:3, :3] = np.diag(v[:3])
+            elif op.tag == "rotate":
+                if op.get("value") is not None:
+                    axis = np.array(self.vector(op)[:3])
+                else:
+                    axis = np.array([float(self.attr(op, k) or 0) for k in ("x", "y", "z")])
+                angle = math.radians(self.number(op, "angle"))
+                n = float(np.linalg.norm(axis))
+                if n == 0:
+                    raise self.err(SceneFormatError, "rotate axis is zero", op)
+                x, y, z = axis / n
+                c, s = math.cos(angle), math.sin(angle)
+                k = np.array([[0, -z, y], [z, 0, -x], [-y, x, 0]])
+                step[:3, :3] = c * np.eye(3) + s * k + (1 - c) * np.outer([x, y, z], [x, y, z])
+            elif op.tag == "matrix":
+                v = self.vector(op)
+                if len(v) == 9:
+                    step[:3, :3] = np.array(v).reshape(3, 3)
+                elif len(v) == 16:
+                    step = np.array(v).reshape(4, 4)
+                else:
+                    raise self.err(SceneFormatError, "matrix needs 9 or 16 values", op)
+            elif op.tag == "lookat":
+                origin = np.array(self.vector(op, "origin")[:3])
+                target = np.array(self.vector(op, "target")[:3])
+                up = np.array(self.vector(op, "up")[:3]) if op.get("up") else np.array([0, 1.0, 0])
+                d = target - origin
+                d /= np.linalg.norm(d)
+                left = np.cross(up, d)
+                left /= np.linalg.norm(left)
+                new_up = np.cross(d, left)
+                step[:3, 0], step[:3, 1], step[:3, 2], step[:3, 3] = left, new_up, d, origin
+            else:
+                raise self.err(SceneFormatError, f"unknown transform <{op.tag}>", op)
+            m = step @ m
+        return m
+
+    # -- shapes -------------------------------------------------------------------------
+    def shape(self, elem: etree._Element, index: int) -> XmlShape:
+        shape_type = self.req(elem, "type")
+        shape_id = self.attr(elem, "id")
+        name = object_name(shape_id) if shape_id else f"shape_{index:03d}"
+        line = elem.sourceline or 0
+        if shape_type in ANALYTIC_SHAPES:
+            raise self.err(
+                MeshError, f"shape \"{name}\" is an analytic {shape_type}; Sionna RT traces only triangle meshes",
+                elem, hint="export it as a ply/obj mesh",
+            )
+        if shape_type not in MESH_SHAPES + PRIMITIVE_SHAPES:
+            raise self.err(
+                MeshError, f"shape \"{name}\" has unsupported type \"{shape_type}\"", elem,
+                hint=f"use one of {', '.join(MESH_SHAPES + PRIMITIVE_SHAPES)}",
+            )
+        shape = XmlShape(name=name, shape_id=shape_id, shape_type=shape_type, line=line)
+        props = self.props(elem)
+        if shape_type in MESH_SHAPES:
+            if "filename" not in props:
+                raise self.err(MeshError, f"shape \"{name}\" has no filename", elem)
+            ref = self.req(props["filename"][1], "value")
+            full = self.inside(ref, props["filename"][1], "mesh")
+            if not full.is_file():
+                raise self.err(
+                    MeshError, f"mesh file \"{ref}\" of shape \"{name}\" not found", props["filename"][1],
+                    hint=f"looked for {full}",
+                )
+            if full.suffix.lower() not in MESH_SUFFIXES:
+                raise self.err(MeshError, f"mesh \"{ref}\" is not .ply/.obj/.serialized", elem)
+            shape.mesh_path, shape.mesh_ref = full, ref
+            if "shape_index" in props:
+                shape.shape_index = int(self.number(props["shape_index"][1]))
+        for child in elem:
+            if not isinstance(child.tag, str):
+                continue
+            if child.tag == "transform" and self.attr(child, "name") in ("to_world", "toWorld"):
+                shape.to_world = self.transform(child)
+            elif child.tag == "bsdf":
+                mat = self.material(child)
+                self.materials.setdefault(mat.id, mat)
+                shape.material = mat
+            elif child.tag == "ref":
+                ref_id = self.req(child, "id")
+                if ref_id not in self.materials:
+                    raise self.err(
+                        SceneFormatError, f"shape \"{name}\" refers to undefined bsdf \"{ref_id}\"", child,
+                        hint="define the <bsdf> before the shape that uses it",
+                    )
+                shape.material = self.materials[ref_id]
+        return shape
+
+    # -- document -----------------------------------------------------------------------
+    def children(self, root: etree._Element, depth: int) -> None:
+        for elem in root:
+            if not isinstance(elem.tag, str):
+                continue  # comments, processing instructions
+            if elem.tag == "default":
+                key = self.req(elem, "name")
+                self.params.setdefault(key, self.req(elem, "value"))
+            elif elem.tag == "bsdf":
+                mat = self.material(elem)
+                if mat.id in self.materials:
+                    raise self.err(SceneFormatError, f"duplicate bsdf id \"{mat.id}\"", elem)
+                self.materials[mat.id] = mat
+            elif elem.tag == "shape":
+                self.shapes.append(self.shape(elem, len(self.shapes)))
+            elif elem.tag == "include":
+                if depth >= MAX_INCLUDE_DEPTH:
+                    raise self.err(UnsafeSceneError, "includes nested too deep", elem)
+                target = self.inside(self.req(elem, "filename"), elem, "include")
+                outer = self.file
+                self.file = target
+                inc_root = parse_xml_file(target).getroot()
+                self.children(inc_root, depth + 1)
+                self.file = outer
+            # integrators, sensors, emitters, ... are ignored: Sionna does not use them
+
+    def read(self) -> XmlScene:
+        tree = parse_xml_file(self.path)
+        root = tree.getroot()
+        if root.tag != "scene":
+            raise self.err(SceneFormatError, f"root element is <{root.tag}>, not <scene>", root)
+        version = root.get("version")
+        if not version:
+            raise self.err(
+                SceneFormatError, "<scene> has no version attribute", root,
+                hint='Mitsuba needs it: <scene version="2.1.0">',
+            )
+        self.children(root, 0)
+        seen: dict[str, XmlShape] = {}
+        for shape in self.shapes:
+            if shape.name in seen:
+                raise SceneFormatError(
+                    f"two shapes are both named \"{shape.name}\" (lines {seen[shape.name].line} and {shape.line})",
+                    path=self.path, line=shape.line, hint="give every shape a unique id",
+                )
+            seen[shape.name] = shape
+        for mat in self.materials.values():
+            self.changes.extend(f"bsdf \"{mat.id}\": {n}" for n in mat.notes)
+        return XmlScene(
+            path=self.path, version=version, materials=self.materials, shapes=self.shapes,
+            changes=self.changes,
+        )
+
+
+def read_mitsuba_xml(path: Path | str, params: Mapping[str, str] | None = None) -> XmlScene:
+    """Parse a Mitsuba 3 scene file; ``params`` override its ``<default>`` values."""
+    return _Reader(Path(path), params or {}).read()

@@ -1,0 +1,114 @@
+"""The scene model: named objects, each with a mesh, a category and a radio material.
+
+This is what ``scene.json`` holds next to ``scene.xml``. Each object carries its full
+material assignment (ITU type or custom values, thickness) and the provenance of that
+choice: which rule, checker or person decided it, and why.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+SCHEMA_VERSION = 1
+
+NAME_PATTERN = re.compile(r"^[^\x00-\x1f/\\:*?\"<>|]{1,200}$")
+"""Object names must be usable as file names (``meshes/<name>.ply``) on every OS."""
+
+DecidedBy = Literal["source", "rule", "checker", "user", "default"]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class RadioMaterialSpec(_Strict):
+    """A Sionna RT radio material: an ITU-R P.2040 type, custom values, or an absorber."""
+
+    kind: Literal["itu", "custom", "absorber"] = "itu"
+    itu_type: str | None = None
+    thickness_m: float = Field(0.1, gt=0, description="slab thickness [m]")
+    relative_permittivity: float | None = Field(None, ge=1, description="eps_r (custom only)")
+    conductivity_s_per_m: float | None = Field(None, ge=0, description="sigma [S/m] (custom only)")
+    scattering_coefficient: float = Field(0.0, ge=0, le=1)
+    xpd_coefficient: float = Field(0.0, ge=0, le=1)
+    color: tuple[float, float, float] | None = None
+
+    @model_validator(mode="after")
+    def _kind_fields(self) -> RadioMaterialSpec:
+        if self.kind == "itu" and not self.itu_type:
+            raise ValueError("an ITU material needs itu_type")
+        if self.kind != "itu" and self.itu_type:
+            raise ValueError(f"itu_type is only for kind 'itu', not {self.kind!r}")
+        if self.kind == "custom" and self.relative_permittivity is None:
+            raise ValueError("a custom material needs relative_permittivity")
+        if self.kind != "custom" and (
+            self.relative_permittivity is not None or self.conductivity_s_per_m is not None
+        ):
+            raise ValueError("permittivity/conductivity are only for kind 'custom'")
+        return self
+
+    def label(self) -> str:
+        """Short human label, e.g. ``concrete 0.2 m``."""
+        what = self.itu_type if self.kind == "itu" else self.kind
+        return f"{what} {self.thickness_m:g} m"
+
+
+class Provenance(_Strict):
+    """Who decided an object's material, and why."""
+
+    decided_by: DecidedBy
+    rule: str | None = None  # rule id, checker name, or source bsdf id
+    detail: str = ""
+
+
+class SceneObject(_Strict):
+    """One named object of the scene (one shape in ``scene.xml``, one mesh file)."""
+
+    name: str
+    mesh: str = Field(description="mesh path relative to the scene folder (POSIX)")
+    category: str | None = None
+    material: RadioMaterialSpec | None = None
+    material_name: str | None = Field(None, description="preferred bsdf id in scene.xml")
+    provenance: Provenance | None = None
+
+    @field_validator("name")
+    @classmethod
+    def _name_ok(cls, value: str) -> str:
+        if not NAME_PATTERN.match(value) or value in (".", "..") or value != value.strip():
+            raise ValueError(
+                f"object name {value!r} cannot be a file name (no / \\ : * ? \" < > | "
+                "or control characters, no surrounding spaces)"
+            )
+        return value
+
+
+class Scene(_Strict):
+    """A scene: its objects in order, and where it came from."""
+
+    schema_version: int = SCHEMA_VERSION
+    generator: str = ""
+    source: str | None = None
+    objects: tuple[SceneObject, ...] = ()
+
+    @model_validator(mode="after")
+    def _unique_names(self) -> Scene:
+        seen: set[str] = set()
+        for obj in self.objects:
+            if obj.name in seen:
+                raise ValueError(f"duplicate object name {obj.name!r}")
+            seen.add(obj.name)
+        return self
+
+    def object(self, name: str) -> SceneObject:
+        """The object called ``name`` (KeyError if absent)."""
+        for obj in self.objects:
+            if obj.name == name:
+                return obj
+        raise KeyError(name)
+
+    def names(self) -> list[str]:
+        """Object names in scene order."""
+        return [o.name for o in self.objects]
