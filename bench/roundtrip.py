@@ -7,42 +7,41 @@ and the convert and compare times [s].
 
 from __future__ import annotations
 
-import importlib.util
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 from scenekit.convert import convert_xml
+from scenekit.rt.examples import SIONNA_SCENES, sionna_example_xml
 from scenekit.rt.roundtrip import compare_scenes
-
-ALL = (
-    "box", "box_knife", "box_one_screen", "box_two_screens", "double_reflector",
-    "triple_reflector", "simple_reflector", "simple_wedge", "floor_wall",
-    "simple_street_canyon", "simple_street_canyon_with_cars", "etoile", "munich",
-    "florence", "san_francisco",
-)
 
 
 def main(names: list[str]) -> int:
-    spec = importlib.util.find_spec("sionna")
-    assert spec is not None and spec.submodule_search_locations
-    root = Path(next(iter(spec.submodule_search_locations))) / "rt" / "scenes"
-    print(f"{'scene':32} {'objects':>7} {'rx ok':>5} {'max |dPG| dB':>12} {'convert s':>9} {'compare s':>9}")
+    print(
+        f"{'scene':32} {'objects':>7} {'rx ok':>5} {'max |dPG| dB':>12} {'convert s':>9} {'compare s':>9}"
+    )
     worst = 0.0
     ok = True
     with tempfile.TemporaryDirectory() as tmp:
-        for name in names or ALL:
-            src = root / name / f"{name}.xml"
+        for name in names or SIONNA_SCENES:
+            src = sionna_example_xml(name)
             t0 = time.perf_counter()
             convert_xml(src, Path(tmp) / name)
             t_convert = time.perf_counter() - t0
             r = compare_scenes(src, Path(tmp) / name / "scene.xml")
-            good = r.names_equal and r.materials_equal and r.same_reachability and r.max_abs_diff_db < 0.01
+            good = (
+                r.names_equal
+                and r.materials_equal
+                and r.same_reachability
+                and r.max_abs_diff_db < 0.01
+            )
             ok &= good
             worst = max(worst, r.max_abs_diff_db)
-            print(f"{name:32} {r.objects:7d} {r.receivers_with_paths:2d}/{len(r.gains_original_db):<2d} "
-                  f"{r.max_abs_diff_db:12.2e} {t_convert:9.2f} {r.seconds:9.2f}{'' if good else '  FAIL'}")
+            print(
+                f"{name:32} {r.objects:7d} {r.receivers_with_paths:2d}/{len(r.gains_original_db):<2d} "
+                f"{r.max_abs_diff_db:12.2e} {t_convert:9.2f} {r.seconds:9.2f}{'' if good else '  FAIL'}"
+            )
     print(f"worst path-gain difference: {worst:.2e} dB; {'all equal' if ok else 'MISMATCH'}")
     return 0 if ok else 1
 

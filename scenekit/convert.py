@@ -15,12 +15,22 @@ from scenekit.scene.mitsuba_xml import XmlScene, XmlShape, read_mitsuba_xml
 from scenekit.scene.model import Provenance, RadioMaterialSpec, Scene, SceneObject
 from scenekit.scene.scenedir import MESH_DIR, MeshSource, write_scene_dir
 
-_CUBE_V = np.array(
-    [[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=np.float32
-)
+_CUBE_V = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=np.float32)
 _CUBE_F = np.array(
-    [[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
-     [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]],
+    [
+        [0, 1, 3],
+        [0, 3, 2],
+        [4, 6, 7],
+        [4, 7, 5],
+        [0, 4, 5],
+        [0, 5, 1],
+        [2, 3, 7],
+        [2, 7, 6],
+        [0, 2, 6],
+        [0, 6, 4],
+        [1, 5, 7],
+        [1, 7, 3],
+    ],
     dtype=np.int64,
 )
 _RECT_V = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], dtype=np.float32)
@@ -66,7 +76,11 @@ def check_materials(
     ``lines`` maps object names to the XML line that defines their material, for errors.
     """
     lines = lines or {}
-    checks = [frequency_hz] if frequency_hz == DEFAULT_FREQUENCY_HZ else [frequency_hz, DEFAULT_FREQUENCY_HZ]
+    checks = (
+        [frequency_hz]
+        if frequency_hz == DEFAULT_FREQUENCY_HZ
+        else [frequency_hz, DEFAULT_FREQUENCY_HZ]
+    )
     for obj in scene.objects:
         spec = obj.material
         if spec is None or spec.kind != "itu":
@@ -75,16 +89,22 @@ def check_materials(
             mat = table.get(spec.itu_type or "")
         except MaterialError as exc:  # add where it was found; keep the did-you-mean
             raise MaterialError(
-                f"object \"{obj.name}\": {exc.message}", path=source,
-                line=lines.get(obj.name), hint=exc.hint,
+                f'object "{obj.name}": {exc.message}',
+                path=source,
+                line=lines.get(obj.name),
+                hint=exc.hint,
             ) from None
         for f in checks:
             if not mat.is_defined_at(f):
                 at_load = f == DEFAULT_FREQUENCY_HZ and f != frequency_hz
                 raise FrequencyError(
-                    f"object \"{obj.name}\": ITU material \"{mat.name}\" is not defined at "
+                    f'object "{obj.name}": ITU material "{mat.name}" is not defined at '
                     f"{f / 1e9:g} GHz (valid: {mat.describe_bands()})"
-                    + (" and Sionna RT 2.2 evaluates materials at 3.5 GHz when it loads XML" if at_load else ""),
+                    + (
+                        " and Sionna RT 2.2 evaluates materials at 3.5 GHz when it loads XML"
+                        if at_load
+                        else ""
+                    ),
                     path=source,
                     line=lines.get(obj.name),
                     hint="pick a material valid at that frequency, or a custom radio-material",
@@ -111,35 +131,48 @@ def xml_to_scene(
         spec = shape.material.spec if shape.material is not None else None
         if spec is not None and shape.material is not None:
             provenance = Provenance(
-                decided_by="source", rule=shape.material.id,
-                detail=f"bsdf \"{shape.material.id}\" in {xml.path.name}",
+                decided_by="source",
+                rule=shape.material.id,
+                detail=f'bsdf "{shape.material.id}" in {xml.path.name}',
             )
             preferred: str | None = shape.material.id
         elif default_material is not None:
             spec, preferred = default_material, None
-            what = f"non-radio bsdf \"{shape.material.id}\"" if shape.material else "no bsdf"
-            provenance = Provenance(decided_by="default", detail=f"{what} in {xml.path.name}; --default-material")
-            changes.append(f"shape \"{shape.name}\": {what}, given the default material {spec.label()}")
+            what = f'non-radio bsdf "{shape.material.id}"' if shape.material else "no bsdf"
+            provenance = Provenance(
+                decided_by="default", detail=f"{what} in {xml.path.name}; --default-material"
+            )
+            changes.append(
+                f'shape "{shape.name}": {what}, given the default material {spec.label()}'
+            )
         else:
             unassigned.append(shape)
             if not allow_unassigned:
                 continue
             provenance, preferred = None, None
         if shape.shape_type != "ply" or shape.to_world is not None:
-            changes.append(f"shape \"{shape.name}\": {shape.shape_type} geometry written as PLY")
+            changes.append(f'shape "{shape.name}": {shape.shape_type} geometry written as PLY')
         meshes[shape.name] = shape_geometry(shape)
         objects.append(
             SceneObject(
-                name=shape.name, mesh=f"{MESH_DIR}/{shape.name}.ply", material=spec,
-                material_name=preferred, provenance=provenance,
+                name=shape.name,
+                mesh=f"{MESH_DIR}/{shape.name}.ply",
+                material=spec,
+                material_name=preferred,
+                provenance=provenance,
             )
         )
     if unassigned and not allow_unassigned:
         first = unassigned[0]
-        what = f"non-radio bsdf \"{first.material.id}\" ({first.material.bsdf_type})" if first.material else "no bsdf"
+        what = (
+            f'non-radio bsdf "{first.material.id}" ({first.material.bsdf_type})'
+            if first.material
+            else "no bsdf"
+        )
         raise MaterialError(
-            f"{len(unassigned)} shapes have no radio material; first: \"{first.name}\" with {what}",
-            path=xml.path, line=first.line,
+            f'{len(unassigned)} shapes have no radio material; first: "{first.name}" with {what}',
+            path=xml.path,
+            line=first.line,
             hint="Sionna RT rejects them: name the bsdf mat-itu_<type>, use an itu-radio-material, "
             "or pass --default-material concrete and refine with `scenekit materials assign`",
         )

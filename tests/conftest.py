@@ -8,21 +8,16 @@ from types import ModuleType
 
 import pytest
 
-SIONNA_SCENES = (
-    "box", "box_knife", "box_one_screen", "box_two_screens", "double_reflector",
-    "triple_reflector", "simple_reflector", "simple_wedge", "floor_wall",
-    "simple_street_canyon", "simple_street_canyon_with_cars", "etoile", "munich",
-    "florence", "san_francisco",
-)
+from scenekit.rt.examples import SIONNA_SCENES, sionna_example_xml
+
+__all__ = ["SIONNA_SCENES", "sionna_scene_xml"]
 
 
 def sionna_scene_xml(name: str) -> Path:
-    """Path of a bundled Sionna RT example scene, found without importing sionna."""
-    spec = importlib.util.find_spec("sionna")
-    if spec is None or not spec.submodule_search_locations:
+    """Path of a bundled Sionna RT example scene (skips when sionna-rt is absent)."""
+    if importlib.util.find_spec("sionna") is None:
         pytest.skip("sionna-rt is not installed")
-    root = Path(next(iter(spec.submodule_search_locations)))
-    return root / "rt" / "scenes" / name / f"{name}.xml"
+    return sionna_example_xml(name)
 
 
 @pytest.fixture(scope="session")

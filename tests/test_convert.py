@@ -88,15 +88,20 @@ def test_convert_blender_like_scene_loads_in_sionna(rt: ModuleType, tmp_path: Pa
     assert "legacy name" in err
     doc = json.loads((out / "scene.json").read_text(encoding="utf-8"))
     by_name = {o["name"]: o for o in doc["objects"]}
-    assert by_name["floor"]["material"] == {"kind": "itu", "itu_type": "concrete", "thickness_m": 0.1,
-                                            "scattering_coefficient": 0.0, "xpd_coefficient": 0.0,
-                                            "color": [0.5, 0.5, 0.5]}
+    assert by_name["floor"]["material"] == {
+        "kind": "itu",
+        "itu_type": "concrete",
+        "thickness_m": 0.1,
+        "scattering_coefficient": 0.0,
+        "xpd_coefficient": 0.0,
+        "color": [0.5, 0.5, 0.5],
+    }
     assert by_name["Window.001"]["material"]["itu_type"] == "glass"
     assert by_name["Window.001"]["material"]["thickness_m"] == 0.006
     assert by_name["wall"]["material"]["relative_permittivity"] == 4.5
     assert by_name["wall"]["material"]["thickness_m"] == 0.25  # from <default>
     assert by_name["floor"]["provenance"]["decided_by"] == "source"
-    v, f = read_mesh(out / "meshes" / "ceiling.ply")
+    v, _ = read_mesh(out / "meshes" / "ceiling.ply")
     np.testing.assert_allclose(v.min(axis=0), [0, 0, 3])
     np.testing.assert_allclose(v.max(axis=0), [4, 3, 3])
     assert len(read_mesh(out / "meshes" / "Window.001.ply")[1]) == 2  # quad split in two
@@ -138,35 +143,59 @@ def test_param_override_and_unresolved(tmp_path: Path) -> None:
     assert code == 0, err
     doc = json.loads((tmp_path / "o" / "scene.json").read_text(encoding="utf-8"))
     assert {o["name"]: o for o in doc["objects"]}["wall"]["material"]["thickness_m"] == 0.4
-    bad = _scene(tmp_path / "bad", '<bsdf type="itu-radio-material" id="c"><string name="type" '
-                 'value="$kind"/></bsdf>')
+    bad = _scene(
+        tmp_path / "bad",
+        '<bsdf type="itu-radio-material" id="c"><string name="type" value="$kind"/></bsdf>',
+    )
     code, _, err = _run("convert", str(bad), "-o", str(tmp_path / "o2"))
     assert code == 2 and "unresolved parameter $kind" in err and "scene.xml:2:" in err
 
 
 BAD_CASES = {
-    "malformed": ('<shape type="ply" id="a"><string name="filename" value="meshes/floor.ply"/>',
-                  "malformed XML"),
+    "malformed": (
+        '<shape type="ply" id="a"><string name="filename" value="meshes/floor.ply"/>',
+        "malformed XML",
+    ),
     "doctype": (None, "DOCTYPE"),
-    "escape": ('<bsdf type="itu-radio-material" id="c"><string name="type" value="concrete"/></bsdf>'
-               '<shape type="ply" id="a">\n<string name="filename" value="../../etc/passwd.ply"/>'
-               '<ref id="c"/></shape>', "escapes the scene folder"),
-    "missing_mesh": ('<bsdf type="itu-radio-material" id="c"><string name="type" value="concrete"/></bsdf>'
-                     '<shape type="ply" id="a">\n<string name="filename" value="meshes/nope.ply"/>'
-                     '<ref id="c"/></shape>', "not found"),
-    "unknown_itu": ('<bsdf type="itu-radio-material" id="c">\n<string name="type" value="concret"/></bsdf>'
-                    '<shape type="ply" id="a"><string name="filename" value="meshes/floor.ply"/>'
-                    '<ref id="c"/></shape>', 'did you mean "concrete"'),
-    "band": ('<bsdf type="itu-radio-material" id="c">\n<string name="type" value="floorboard"/></bsdf>'
-             '<shape type="ply" id="a"><string name="filename" value="meshes/floor.ply"/>'
-             '<ref id="c"/></shape>', "not defined at 3.5 GHz"),
-    "analytic": ('<bsdf type="itu-radio-material" id="c"><string name="type" value="concrete"/></bsdf>'
-                 '\n<shape type="sphere" id="ball"><ref id="c"/></shape>', "analytic sphere"),
-    "no_material": ('<bsdf type="diffuse" id="paint"/><shape type="ply" id="a">'
-                    '<string name="filename" value="meshes/floor.ply"/><ref id="paint"/></shape>',
-                    "no radio material"),
-    "negative_thickness": ('<bsdf type="itu-radio-material" id="c"><string name="type" value="concrete"/>'
-                           '<float name="thickness" value="-0.1"/></bsdf>', "thickness_m"),
+    "escape": (
+        '<bsdf type="itu-radio-material" id="c"><string name="type" value="concrete"/></bsdf>'
+        '<shape type="ply" id="a">\n<string name="filename" value="../../etc/passwd.ply"/>'
+        '<ref id="c"/></shape>',
+        "escapes the scene folder",
+    ),
+    "missing_mesh": (
+        '<bsdf type="itu-radio-material" id="c"><string name="type" value="concrete"/></bsdf>'
+        '<shape type="ply" id="a">\n<string name="filename" value="meshes/nope.ply"/>'
+        '<ref id="c"/></shape>',
+        "not found",
+    ),
+    "unknown_itu": (
+        '<bsdf type="itu-radio-material" id="c">\n<string name="type" value="concret"/></bsdf>'
+        '<shape type="ply" id="a"><string name="filename" value="meshes/floor.ply"/>'
+        '<ref id="c"/></shape>',
+        'did you mean "concrete"',
+    ),
+    "band": (
+        '<bsdf type="itu-radio-material" id="c">\n<string name="type" value="floorboard"/></bsdf>'
+        '<shape type="ply" id="a"><string name="filename" value="meshes/floor.ply"/>'
+        '<ref id="c"/></shape>',
+        "not defined at 3.5 GHz",
+    ),
+    "analytic": (
+        '<bsdf type="itu-radio-material" id="c"><string name="type" value="concrete"/></bsdf>'
+        '\n<shape type="sphere" id="ball"><ref id="c"/></shape>',
+        "analytic sphere",
+    ),
+    "no_material": (
+        '<bsdf type="diffuse" id="paint"/><shape type="ply" id="a">'
+        '<string name="filename" value="meshes/floor.ply"/><ref id="paint"/></shape>',
+        "no radio material",
+    ),
+    "negative_thickness": (
+        '<bsdf type="itu-radio-material" id="c"><string name="type" value="concrete"/>'
+        '<float name="thickness" value="-0.1"/></bsdf>',
+        "thickness_m",
+    ),
 }
 
 
@@ -176,8 +205,11 @@ def test_bad_input_one_line_error_exit_2_nothing_written(tmp_path: Path, case: s
     folder = tmp_path / "src"
     if body is None:
         src = _scene(folder, "")
-        src.write_text('<?xml version="1.0"?>\n<!DOCTYPE scene [<!ENTITY a "b">]>\n'
-                       '<scene version="2.1.0">&a;</scene>\n', encoding="utf-8")
+        src.write_text(
+            '<?xml version="1.0"?>\n<!DOCTYPE scene [<!ENTITY a "b">]>\n'
+            '<scene version="2.1.0">&a;</scene>\n',
+            encoding="utf-8",
+        )
     else:
         src = _scene(folder, body)
     out = tmp_path / "out"
@@ -192,11 +224,14 @@ def test_bad_input_one_line_error_exit_2_nothing_written(tmp_path: Path, case: s
 
 
 def test_frequency_option_checks_band(tmp_path: Path) -> None:
-    src = _scene(tmp_path / "src", '<bsdf type="itu-radio-material" id="b">\n<string name="type" '
-                 'value="brick"/></bsdf><shape type="ply" id="mesh-wall"><string name="filename" '
-                 'value="meshes/floor.ply"/><ref id="b"/></shape>')
+    src = _scene(
+        tmp_path / "src",
+        '<bsdf type="itu-radio-material" id="b">\n<string name="type" '
+        'value="brick"/></bsdf><shape type="ply" id="mesh-wall"><string name="filename" '
+        'value="meshes/floor.ply"/><ref id="b"/></shape>',
+    )
     code, _, err = _run("convert", str(src), "-o", str(tmp_path / "o"), "--frequency", "60GHz")
-    assert code == 2 and "brick" in err and "1-40 GHz" in err.replace("–", "-")
+    assert code == 2 and "brick" in err and "1-40 GHz" in err.replace("\u2013", "-")
     code, _, err = _run("convert", str(src), "-o", str(tmp_path / "o"), "--frequency", "28GHz")
     assert code == 0, err
     code, _, err = _run("convert", str(src), "-o", str(tmp_path / "o2"), "--frequency", "-3")

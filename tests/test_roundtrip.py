@@ -24,6 +24,10 @@ def test_roundtrip_sionna_example(rt: ModuleType, tmp_path: Path, name: str) -> 
     result = compare_scenes(src, out / "scene.xml")
     assert result.names_equal
     assert result.materials_equal
-    assert result.receivers_with_paths > 0, f"no receiver of {name} sees a path: placement is useless"
+    assert result.receivers_with_paths > 0, (
+        f"no receiver of {name} sees a path: placement is useless"
+    )
     assert result.same_reachability
-    assert result.max_abs_diff_db < 0.01, f"{name}: path gains differ by {result.max_abs_diff_db:.4f} dB"
+    assert result.max_abs_diff_db < 0.01, (
+        f"{name}: path gains differ by {result.max_abs_diff_db:.4f} dB"
+    )

@@ -13,8 +13,16 @@ from scenekit.errors import ScenekitError
 
 
 def convert(
-    src: Annotated[Path, typer.Argument(help="Mitsuba 3 XML scene to read.", show_default=False)],
-    out: Annotated[Path, typer.Option("-o", "--out", help="Scene dir to write.", show_default=False)],
+    src: Annotated[
+        str,
+        typer.Argument(
+            help="Mitsuba 3 XML scene to read, or sionna:<name> for a Sionna example (sionna:munich).",
+            show_default=False,
+        ),
+    ],
+    out: Annotated[
+        Path, typer.Option("-o", "--out", help="Scene dir to write.", show_default=False)
+    ],
     default_material: Annotated[
         str | None,
         typer.Option(
@@ -24,12 +32,16 @@ def convert(
         ),
     ] = None,
     frequency: Annotated[
-        str, typer.Option("--frequency", "-f", help="Check materials at this frequency (3.5e9, 28GHz).")
+        str,
+        typer.Option("--frequency", "-f", help="Check materials at this frequency (3.5e9, 28GHz)."),
     ] = "3.5GHz",
     param: Annotated[
-        list[str] | None, typer.Option("--param", "-p", help="NAME=VALUE for $NAME in the XML (repeatable).")
+        list[str] | None,
+        typer.Option("--param", "-p", help="NAME=VALUE for $NAME in the XML (repeatable)."),
     ] = None,
-    force: Annotated[bool, typer.Option("--force", help="Replace OUT if it is a scene dir.")] = False,
+    force: Annotated[
+        bool, typer.Option("--force", help="Replace OUT if it is a scene dir.")
+    ] = False,
 ) -> None:
     """Normalise any Mitsuba XML scene into a scene dir.
 
@@ -43,6 +55,7 @@ def convert(
     """
     from scenekit.convert import convert_xml
     from scenekit.materials.itu import load_itu_table
+    from scenekit.rt.examples import resolve_scene_arg
     from scenekit.scene.model import RadioMaterialSpec
 
     f_hz = parse_frequency(frequency)
@@ -53,8 +66,13 @@ def convert(
         if default_material is not None:
             spec = RadioMaterialSpec(kind="itu", itu_type=table.get(default_material).name)
         report = convert_xml(
-            src, out, params=parse_params(param or []), default_material=spec,
-            frequency_hz=f_hz, overwrite=force, table=table,
+            resolve_scene_arg(src),
+            out,
+            params=parse_params(param or []),
+            default_material=spec,
+            frequency_hz=f_hz,
+            overwrite=force,
+            table=table,
         )
     except ScenekitError as exc:
         raise fail(exc) from None

@@ -7,6 +7,7 @@ h5py) are imported inside the command functions, so ``scenekit --help`` stays fa
 from __future__ import annotations
 
 import sys
+
 import typer
 
 from scenekit import __version__
@@ -26,6 +27,7 @@ app = typer.Typer(
     add_completion=False,
 )
 
+
 def _version_callback(value: bool) -> None:
     if value:
         sys.stdout.write(f"scenekit {__version__}\n")
@@ -35,7 +37,11 @@ def _version_callback(value: bool) -> None:
 @app.callback()
 def _root(
     version: bool = typer.Option(
-        False, "--version", callback=_version_callback, is_eager=True, help="Print the version and exit."
+        False,
+        "--version",
+        callback=_version_callback,
+        is_eager=True,
+        help="Print the version and exit.",
     ),
 ) -> None:
     """scenekit command-line interface."""

@@ -24,9 +24,13 @@ materials_app = typer.Typer(
 def table_cmd(
     frequency: Annotated[
         str | None,
-        typer.Option("--frequency", "-f", help="Show eps_r and sigma at this frequency (3.5e9, 28GHz)."),
+        typer.Option(
+            "--frequency", "-f", help="Show eps_r and sigma at this frequency (3.5e9, 28GHz)."
+        ),
     ] = None,
-    as_json: Annotated[bool, typer.Option("--json", help="Machine-readable JSON on stdout.")] = False,
+    as_json: Annotated[
+        bool, typer.Option("--json", help="Machine-readable JSON on stdout.")
+    ] = False,
 ) -> None:
     """Print the ITU-R P.2040 material table with its valid bands.
 
@@ -69,7 +73,10 @@ def table_cmd(
         cells = [str(row["material"]), str(row["bands"])]
         if f_hz is not None:
             if row["defined"]:
-                cells += [f"{row['relative_permittivity']:.4g}", f"{row['conductivity_s_per_m']:.4g}"]
+                cells += [
+                    f"{row['relative_permittivity']:.4g}",
+                    f"{row['conductivity_s_per_m']:.4g}",
+                ]
             else:
                 cells += ["[red]undefined[/red]", ""]
         out.add_row(*cells)
@@ -81,18 +88,28 @@ def table_cmd(
 @materials_app.command("assign")
 def assign_cmd(
     scene_path: Annotated[
-        Path, typer.Argument(metavar="SCENE", help="Scene dir (or a Mitsuba XML file).", show_default=False)
+        Path,
+        typer.Argument(
+            metavar="SCENE", help="Scene dir (or a Mitsuba XML file).", show_default=False
+        ),
     ],
-    out: Annotated[Path, typer.Option("-o", "--out", help="Scene dir to write.", show_default=False)],
+    out: Annotated[
+        Path, typer.Option("-o", "--out", help="Scene dir to write.", show_default=False)
+    ],
     rules: Annotated[
         list[Path] | None,
-        typer.Option("--rules", "-r", help="Extra naming-rules TOML, tried before the defaults (repeatable)."),
+        typer.Option(
+            "--rules", "-r", help="Extra naming-rules TOML, tried before the defaults (repeatable)."
+        ),
     ] = None,
     frequency: Annotated[
         str, typer.Option("--frequency", "-f", help="Pick the first rule material valid here.")
     ] = "3.5GHz",
     only_unassigned: Annotated[
-        bool, typer.Option("--only-unassigned", help="Touch only objects without a material (or a default one).")
+        bool,
+        typer.Option(
+            "--only-unassigned", help="Touch only objects without a material (or a default one)."
+        ),
     ] = False,
     force: Annotated[
         bool, typer.Option("--force", help="Override user/checker decisions and replace OUT.")
@@ -143,8 +160,10 @@ def assign_cmd(
     for name, rule_id, label in result.assigned:
         console.print(f"  {escape(name)}: {escape(label)} (rule {escape(rule_id)})")
     for name, rule_id in result.no_valid_material:
-        console.print(f"  [yellow]{escape(name)}: rule {escape(rule_id)} has no material valid at "
-                      f"{f_hz / 1e9:g} GHz; left as it was[/yellow]")
+        console.print(
+            f"  [yellow]{escape(name)}: rule {escape(rule_id)} has no material valid at "
+            f"{f_hz / 1e9:g} GHz; left as it was[/yellow]"
+        )
     if result.unmatched:
         shown = ", ".join(result.unmatched[:20]) + (" ..." if len(result.unmatched) > 20 else "")
         console.print(f"[yellow]unmatched ({len(result.unmatched)}):[/yellow] {escape(shown)}")

@@ -76,8 +76,12 @@ def assign_materials(
             f"{itu_type} is the rule's first material valid at {frequency_hz / 1e9:g} GHz",
         )
         new = obj.model_copy(
-            update={"material": spec, "category": rule.category, "provenance": provenance,
-                    "material_name": None}
+            update={
+                "material": spec,
+                "category": rule.category,
+                "provenance": provenance,
+                "material_name": None,
+            }
         )
         if new == obj:
             result.unchanged.append(obj.name)

@@ -96,9 +96,7 @@ def validate_mesh(vertices: Vertices, faces: Faces, path: Path | None = None) ->
             hint="clean the mesh (remove or fix those vertices) before export",
         )
     if faces.min() < 0 or faces.max() >= len(vertices):
-        raise MeshError(
-            f"triangle indices out of range (0..{len(vertices) - 1})", path=path
-        )
+        raise MeshError(f"triangle indices out of range (0..{len(vertices) - 1})", path=path)
 
 
 def _read_with_trimesh(path: Path) -> tuple[Vertices, Faces]:
@@ -116,9 +114,22 @@ def _read_with_trimesh(path: Path) -> tuple[Vertices, Faces]:
 
 
 _PLY_TYPES = {
-    "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
-    "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
-    "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
+    "char": "i1",
+    "int8": "i1",
+    "uchar": "u1",
+    "uint8": "u1",
+    "short": "i2",
+    "int16": "i2",
+    "ushort": "u2",
+    "uint16": "u2",
+    "int": "i4",
+    "int32": "i4",
+    "uint": "u4",
+    "uint32": "u4",
+    "float": "f4",
+    "float32": "f4",
+    "double": "f8",
+    "float64": "f8",
 }
 
 
@@ -133,7 +144,8 @@ def _read_binary_ply(path: Path) -> tuple[Vertices, Faces] | None:
         return None
     body_start = data.find(b"\n", end) + 1
     lines = data[:end].decode("ascii", "replace").splitlines()
-    fmt, elements = "", []  # elements: (name, count, [(prop, type | (count_t, item_t))])
+    fmt = ""
+    elements: list[tuple[str, int, list[tuple[str, str | tuple[str, str]]]]] = []
     for raw in lines[1:]:
         parts = raw.split()
         if not parts or parts[0] in ("comment", "obj_info"):
@@ -165,7 +177,7 @@ def _read_binary_ply(path: Path) -> tuple[Vertices, Faces] | None:
                 if not {"x", "y", "z"} <= set(block.dtype.names or ()):
                     return None
                 vertices = np.stack([block["x"], block["y"], block["z"]], axis=1).astype(np.float32)
-        elif name == "face" and len(props) == 1:
+        elif name == "face" and len(props) == 1 and isinstance(props[0][1], tuple):
             count_t, item_t = props[0][1]
             ct, it = np.dtype(order + _PLY_TYPES[count_t]), np.dtype(order + _PLY_TYPES[item_t])
             if count == 0:
@@ -257,7 +269,9 @@ def read_serialized(path: Path, shape_index: int = 0) -> tuple[Vertices, Faces]:
         index = np.uint64 if n_vert > 0xFFFFFFFF else np.uint32
         faces = np.frombuffer(body, index, n_tri * 3, pos).reshape(-1, 3).astype(np.int64)
     except (struct.error, ValueError) as exc:
-        raise MeshError(f"mesh {shape_index}: truncated .serialized data ({exc})", path=path) from None
+        raise MeshError(
+            f"mesh {shape_index}: truncated .serialized data ({exc})", path=path
+        ) from None
     return vertices, faces
 
 
@@ -267,7 +281,8 @@ def write_serialized(path: Path, vertices: Vertices, faces: Faces, name: str = "
     f = np.ascontiguousarray(faces, dtype="<u4")
     body = (
         struct.pack("<I", _SINGLE)
-        + name.encode() + b"\0"
+        + name.encode()
+        + b"\0"
         + struct.pack("<QQ", len(v), len(f))
         + v.tobytes()
         + f.tobytes()

@@ -20,7 +20,13 @@ import numpy as np
 import numpy.typing as npt
 from lxml import etree
 
-from scenekit.errors import MaterialError, MeshError, SceneFormatError, UnsafeSceneError
+from scenekit.errors import (
+    MaterialError,
+    MeshError,
+    SceneFormatError,
+    ScenekitError,
+    UnsafeSceneError,
+)
 from scenekit.scene.mesh_io import MESH_SUFFIXES
 from scenekit.scene.model import RadioMaterialSpec
 from scenekit.scene.xmlsafe import parse_xml_file
@@ -102,7 +108,9 @@ class _Reader:
         self.file = path
 
     # -- helpers ------------------------------------------------------------------------
-    def err(self, cls: type[SceneFormatError], msg: str, elem: etree._Element, hint: str = "") -> SceneFormatError:
+    def err(
+        self, cls: type[ScenekitError], msg: str, elem: etree._Element, hint: str = ""
+    ) -> ScenekitError:
         return cls(msg, path=self.file, line=elem.sourceline, hint=hint or None)
 
     def attr(self, elem: etree._Element, name: str) -> str | None:
@@ -118,7 +126,7 @@ class _Reader:
                 return self.params[key]
             raise self.err(
                 SceneFormatError,
-                f"unresolved parameter ${key} in {elem.tag} {name}=\"{raw}\"",
+                f'unresolved parameter ${key} in {elem.tag} {name}="{raw}"',
                 elem,
                 hint=f'add <default name="{key}" value="..."/> or pass --param {key}=VALUE',
             )
@@ -136,9 +144,9 @@ class _Reader:
         try:
             value = float(text)
         except ValueError:
-            raise self.err(SceneFormatError, f"{name}=\"{text}\" is not a number", elem) from None
+            raise self.err(SceneFormatError, f'{name}="{text}" is not a number', elem) from None
         if not math.isfinite(value):
-            raise self.err(SceneFormatError, f"{name}=\"{text}\" is not finite", elem)
+            raise self.err(SceneFormatError, f'{name}="{text}" is not finite', elem)
         return value
 
     def vector(self, elem: etree._Element, name: str = "value") -> list[float]:
@@ -146,9 +154,11 @@ class _Reader:
         try:
             values = [float(v) for v in text.replace(",", " ").split()]
         except ValueError:
-            raise self.err(SceneFormatError, f"{name}=\"{text}\" is not a list of numbers", elem) from None
+            raise self.err(
+                SceneFormatError, f'{name}="{text}" is not a list of numbers', elem
+            ) from None
         if not all(math.isfinite(v) for v in values):
-            raise self.err(SceneFormatError, f"{name}=\"{text}\" has non-finite numbers", elem)
+            raise self.err(SceneFormatError, f'{name}="{text}" has non-finite numbers', elem)
         return values
 
     def props(self, elem: etree._Element) -> dict[str, tuple[str, etree._Element]]:
@@ -166,7 +176,7 @@ class _Reader:
         if not full.is_relative_to(self.folder):
             raise self.err(
                 UnsafeSceneError,
-                f"{what} path \"{ref}\" escapes the scene folder {self.folder}",
+                f'{what} path "{ref}" escapes the scene folder {self.folder}',
                 elem,
                 hint="keep meshes and includes inside the scene's folder",
             )
@@ -178,7 +188,9 @@ class _Reader:
         bsdf_id = self.attr(elem, "id") or self.attr(elem, "name")
         if not bsdf_id:
             raise self.err(
-                SceneFormatError, "bsdf without an id", elem,
+                SceneFormatError,
+                "bsdf without an id",
+                elem,
                 hint='Sionna RT requires an id on every bsdf, e.g. id="concrete"',
             )
         props = self.props(elem)
@@ -207,7 +219,9 @@ class _Reader:
                 if "type" in props and props["type"][0] == "string":
                     itu_type = self.req(props["type"][1], "value")
                 if bsdf_type != "itu-radio-material":
-                    notes.append(f"legacy name: {bsdf_type} bsdf becomes itu-radio-material {itu_type}")
+                    notes.append(
+                        f"legacy name: {bsdf_type} bsdf becomes itu-radio-material {itu_type}"
+                    )
                 if "scattering_coefficient" in props:
                     notes.append("scattering_coefficient dropped (Sionna ignores it on legacy ids)")
                 spec = RadioMaterialSpec(
@@ -216,7 +230,9 @@ class _Reader:
             elif bsdf_type == "itu-radio-material":
                 if "type" not in props:
                     raise self.err(
-                        MaterialError, f"itu-radio-material \"{bsdf_id}\" has no <string name=\"type\">", elem,
+                        MaterialError,
+                        f'itu-radio-material "{bsdf_id}" has no <string name="type">',
+                        elem,
                         hint='add e.g. <string name="type" value="concrete"/>',
                     )
                 spec = RadioMaterialSpec(
@@ -245,9 +261,11 @@ class _Reader:
             first = exc.errors()[0] if hasattr(exc, "errors") else {"msg": str(exc), "loc": ()}
             where = ".".join(str(p) for p in first.get("loc", ()))
             raise self.err(
-                MaterialError, f"bsdf \"{bsdf_id}\": {where} {first['msg']}".replace("  ", " "), elem
+                MaterialError, f'bsdf "{bsdf_id}": {where} {first["msg"]}'.replace("  ", " "), elem
             ) from None
-        return XmlMaterial(id=bsdf_id, bsdf_type=bsdf_type, line=elem.sourceline or 0, spec=spec, notes=notes)
+        return XmlMaterial(
+            id=bsdf_id, bsdf_type=bsdf_type, line=elem.sourceline or 0, spec=spec, notes=notes
+        )
 
     # -- transforms ---------------------------------------------------------------------
     def transform(self, elem: etree._Element) -> Matrix:
@@ -313,28 +331,34 @@ class _Reader:
         line = elem.sourceline or 0
         if shape_type in ANALYTIC_SHAPES:
             raise self.err(
-                MeshError, f"shape \"{name}\" is an analytic {shape_type}; Sionna RT traces only triangle meshes",
-                elem, hint="export it as a ply/obj mesh",
+                MeshError,
+                f'shape "{name}" is an analytic {shape_type}; Sionna RT traces only triangle meshes',
+                elem,
+                hint="export it as a ply/obj mesh",
             )
         if shape_type not in MESH_SHAPES + PRIMITIVE_SHAPES:
             raise self.err(
-                MeshError, f"shape \"{name}\" has unsupported type \"{shape_type}\"", elem,
+                MeshError,
+                f'shape "{name}" has unsupported type "{shape_type}"',
+                elem,
                 hint=f"use one of {', '.join(MESH_SHAPES + PRIMITIVE_SHAPES)}",
             )
         shape = XmlShape(name=name, shape_id=shape_id, shape_type=shape_type, line=line)
         props = self.props(elem)
         if shape_type in MESH_SHAPES:
             if "filename" not in props:
-                raise self.err(MeshError, f"shape \"{name}\" has no filename", elem)
+                raise self.err(MeshError, f'shape "{name}" has no filename', elem)
             ref = self.req(props["filename"][1], "value")
             full = self.inside(ref, props["filename"][1], "mesh")
             if not full.is_file():
                 raise self.err(
-                    MeshError, f"mesh file \"{ref}\" of shape \"{name}\" not found", props["filename"][1],
+                    MeshError,
+                    f'mesh file "{ref}" of shape "{name}" not found',
+                    props["filename"][1],
                     hint=f"looked for {full}",
                 )
             if full.suffix.lower() not in MESH_SUFFIXES:
-                raise self.err(MeshError, f"mesh \"{ref}\" is not .ply/.obj/.serialized", elem)
+                raise self.err(MeshError, f'mesh "{ref}" is not .ply/.obj/.serialized', elem)
             shape.mesh_path, shape.mesh_ref = full, ref
             if "shape_index" in props:
                 shape.shape_index = int(self.number(props["shape_index"][1]))
@@ -351,7 +375,9 @@ class _Reader:
                 ref_id = self.req(child, "id")
                 if ref_id not in self.materials:
                     raise self.err(
-                        SceneFormatError, f"shape \"{name}\" refers to undefined bsdf \"{ref_id}\"", child,
+                        SceneFormatError,
+                        f'shape "{name}" refers to undefined bsdf "{ref_id}"',
+                        child,
                         hint="define the <bsdf> before the shape that uses it",
                     )
                 shape.material = self.materials[ref_id]
@@ -368,7 +394,7 @@ class _Reader:
             elif elem.tag == "bsdf":
                 mat = self.material(elem)
                 if mat.id in self.materials:
-                    raise self.err(SceneFormatError, f"duplicate bsdf id \"{mat.id}\"", elem)
+                    raise self.err(SceneFormatError, f'duplicate bsdf id "{mat.id}"', elem)
                 self.materials[mat.id] = mat
             elif elem.tag == "shape":
                 self.shapes.append(self.shape(elem, len(self.shapes)))
@@ -391,7 +417,9 @@ class _Reader:
         version = root.get("version")
         if not version:
             raise self.err(
-                SceneFormatError, "<scene> has no version attribute", root,
+                SceneFormatError,
+                "<scene> has no version attribute",
+                root,
                 hint='Mitsuba needs it: <scene version="2.1.0">',
             )
         self.children(root, 0)
@@ -399,14 +427,19 @@ class _Reader:
         for shape in self.shapes:
             if shape.name in seen:
                 raise SceneFormatError(
-                    f"two shapes are both named \"{shape.name}\" (lines {seen[shape.name].line} and {shape.line})",
-                    path=self.path, line=shape.line, hint="give every shape a unique id",
+                    f'two shapes are both named "{shape.name}" (lines {seen[shape.name].line} and {shape.line})',
+                    path=self.path,
+                    line=shape.line,
+                    hint="give every shape a unique id",
                 )
             seen[shape.name] = shape
         for mat in self.materials.values():
-            self.changes.extend(f"bsdf \"{mat.id}\": {n}" for n in mat.notes)
+            self.changes.extend(f'bsdf "{mat.id}": {n}' for n in mat.notes)
         return XmlScene(
-            path=self.path, version=version, materials=self.materials, shapes=self.shapes,
+            path=self.path,
+            version=version,
+            materials=self.materials,
+            shapes=self.shapes,
             changes=self.changes,
         )
 

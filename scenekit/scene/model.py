@@ -79,7 +79,7 @@ class SceneObject(_Strict):
     def _name_ok(cls, value: str) -> str:
         if not NAME_PATTERN.match(value) or value in (".", "..") or value != value.strip():
             raise ValueError(
-                f"object name {value!r} cannot be a file name (no / \\ : * ? \" < > | "
+                f'object name {value!r} cannot be a file name (no / \\ : * ? " < > | '
                 "or control characters, no surrounding spaces)"
             )
         return value

@@ -20,8 +20,8 @@ from pydantic import ValidationError
 from scenekit import __version__
 from scenekit.errors import OutputExistsError, SceneFormatError
 from scenekit.scene.mesh_io import Faces, Vertices, read_ply_header, write_ply
-from scenekit.scene.model import RadioMaterialSpec, Scene
 from scenekit.scene.mitsuba_xml import legacy_itu_type, material_name
+from scenekit.scene.model import RadioMaterialSpec, Scene
 
 SCENE_XML = "scene.xml"
 SCENE_JSON = "scene.json"
@@ -106,7 +106,8 @@ def scene_xml_bytes(scene: Scene) -> bytes:
         _prop(shape, "boolean", "face_normals", "true")
         etree.SubElement(shape, "ref", id=ids[obj.material], name="bsdf")
     etree.indent(root, space="    ")
-    return etree.tostring(root, encoding="utf-8", xml_declaration=False) + b"\n"
+    xml: bytes = etree.tostring(root, encoding="utf-8", xml_declaration=False)
+    return xml + b"\n"
 
 
 def scene_json_bytes(scene: Scene) -> bytes:
@@ -147,7 +148,9 @@ def write_scene_dir(
         for obj in scene.objects:
             rel = Path(obj.mesh)
             if rel.parts[:1] != (MESH_DIR,) or len(rel.parts) != 2 or rel.suffix != ".ply":
-                raise SceneFormatError(f"object {obj.name!r}: mesh must be {MESH_DIR}/<file>.ply, not {obj.mesh!r}")
+                raise SceneFormatError(
+                    f"object {obj.name!r}: mesh must be {MESH_DIR}/<file>.ply, not {obj.mesh!r}"
+                )
             src = meshes[obj.name]
             if isinstance(src, Path):
                 read_ply_header(src)
@@ -194,14 +197,16 @@ def read_scene_dir(path: Path) -> Scene:
     for obj in scene.objects:
         full = (root / obj.mesh).resolve()
         if not full.is_relative_to(root):
-            raise SceneFormatError(f"object {obj.name!r}: mesh path {obj.mesh!r} escapes the scene dir", path=sidecar)
+            raise SceneFormatError(
+                f"object {obj.name!r}: mesh path {obj.mesh!r} escapes the scene dir", path=sidecar
+            )
         if not full.is_file():
-            raise SceneFormatError(f"object {obj.name!r}: mesh {obj.mesh!r} not found", path=sidecar)
+            raise SceneFormatError(
+                f"object {obj.name!r}: mesh {obj.mesh!r} not found", path=sidecar
+            )
     return scene
 
 
 def mesh_sources(scene: Scene, folder: Path) -> dict[str, MeshSource]:
     """The existing mesh files of a scene dir, for copying into a new one."""
     return {o.name: Path(folder) / o.mesh for o in scene.objects}
-
-

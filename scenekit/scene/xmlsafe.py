@@ -76,7 +76,10 @@ def parse_xml_bytes(data: bytes, path: Path | None = None) -> etree._ElementTree
         # lxml appends ", line N, column M"; the location is printed separately.
         msg = msg.split(", line ")[0]
         raise SceneFormatError(
-            f"malformed XML: {msg}", path=path, line=line, column=col,
+            f"malformed XML: {msg}",
+            path=path,
+            line=line,
+            column=col,
             hint="fix the XML syntax (a linter or editor shows the exact spot)",
         ) from None
     except ValueError as exc:  # e.g. a str with an encoding declaration
