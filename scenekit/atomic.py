@@ -24,7 +24,9 @@ def _fsync_dir(folder: Path) -> None:
 
 
 @contextlib.contextmanager
-def atomic_open(dest: Path | str, mode: str = "wb", *, keep_mode: bool = True) -> Iterator[IO[bytes]]:
+def atomic_open(
+    dest: Path | str, mode: str = "wb", *, keep_mode: bool = True
+) -> Iterator[IO[bytes]]:
     """Open a temporary file next to ``dest``; on a clean exit it replaces ``dest`` atomically.
 
     On an exception the temporary file is removed and ``dest`` is left as it was. When

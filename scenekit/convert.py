@@ -111,6 +111,11 @@ def check_materials(
                 )
 
 
+def _few(names: list[str]) -> str:
+    shown = ", ".join(f'"{n}"' for n in names[:3]) + (", ..." if len(names) > 3 else "")
+    return f"{len(names)} shape{'s' if len(names) != 1 else ''} ({shown})"
+
+
 def xml_to_scene(
     xml: XmlScene,
     default_material: RadioMaterialSpec | None = None,
@@ -127,6 +132,8 @@ def xml_to_scene(
     meshes: dict[str, MeshSource] = {}
     changes = list(xml.changes)
     unassigned: list[XmlShape] = []
+    rewritten: dict[str, list[str]] = {}  # shape type -> names baked into PLY
+    defaulted: dict[str, list[str]] = {}  # why -> names given the default material
     for shape in xml.shapes:
         spec = shape.material.spec if shape.material is not None else None
         if spec is not None and shape.material is not None:
@@ -142,16 +149,14 @@ def xml_to_scene(
             provenance = Provenance(
                 decided_by="default", detail=f"{what} in {xml.path.name}; --default-material"
             )
-            changes.append(
-                f'shape "{shape.name}": {what}, given the default material {spec.label()}'
-            )
+            defaulted.setdefault(what, []).append(shape.name)
         else:
             unassigned.append(shape)
             if not allow_unassigned:
                 continue
             provenance, preferred = None, None
         if shape.shape_type != "ply" or shape.to_world is not None:
-            changes.append(f'shape "{shape.name}": {shape.shape_type} geometry written as PLY')
+            rewritten.setdefault(shape.shape_type, []).append(shape.name)
         meshes[shape.name] = shape_geometry(shape)
         objects.append(
             SceneObject(
@@ -162,6 +167,13 @@ def xml_to_scene(
                 provenance=provenance,
             )
         )
+    for what, names in defaulted.items():
+        assert default_material is not None
+        changes.append(
+            f"{_few(names)} with {what}: given the default material {default_material.label()}"
+        )
+    for kind, names in rewritten.items():
+        changes.append(f"{_few(names)}: {kind} geometry written as PLY in world coordinates")
     if unassigned and not allow_unassigned:
         first = unassigned[0]
         what = (

@@ -16,7 +16,7 @@ def convert(
     src: Annotated[
         str,
         typer.Argument(
-            help="Mitsuba 3 XML scene to read, or sionna:<name> for a Sionna example (sionna:munich).",
+            help="Mitsuba 3 XML scene to read, or sionna:NAME for a Sionna example (sionna:munich).",
             show_default=False,
         ),
     ],
@@ -45,13 +45,18 @@ def convert(
 ) -> None:
     """Normalise any Mitsuba XML scene into a scene dir.
 
-    The scene dir has scene.xml (explicit itu-radio-material / radio-material bsdfs, shape
-    ids mesh-<name>), meshes/<name>.ply (binary, metres) and scene.json (per-object
-    material, thickness and provenance). Legacy mat-itu_* bsdfs, obj/serialized meshes,
-    cube/rectangle primitives, to_world transforms, <default>/$param and <include> are
-    resolved. Nothing is written when anything is wrong.
+    The scene dir holds `scene.xml` (explicit `itu-radio-material` / `radio-material`
+    bsdfs, shape ids `mesh-<name>`), `meshes/<name>.ply` (binary, metres) and `scene.json`
+    (per-object material, thickness and provenance). Legacy `mat-itu_*` bsdfs,
+    obj/serialized meshes, cube/rectangle primitives, `to_world` transforms,
+    `<default>`/`$param` and `<include>` are resolved. Nothing is written when anything
+    is wrong (exit code 2 and one line saying what, where and how to fix it).
 
-    Example: scenekit convert blender_export.xml -o scenes/office --default-material concrete
+    Examples:
+
+    `scenekit convert sionna:simple_street_canyon -o scenes/canyon`
+
+    `scenekit convert blender_export.xml -o scenes/office --default-material concrete`
     """
     from scenekit.convert import convert_xml
     from scenekit.materials.itu import load_itu_table

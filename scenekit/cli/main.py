@@ -23,6 +23,7 @@ app = typer.Typer(
         "Typical flow: convert (or reconstruct) -> materials assign -> lint -> simulate."
     ),
     no_args_is_help=True,
+    rich_markup_mode="markdown",
     pretty_exceptions_show_locals=False,
     add_completion=False,
 )

@@ -44,7 +44,7 @@ def parse_params(items: list[str]) -> dict[str, str]:
 
 def err_console() -> Console:
     """Rich console on stderr for human messages and progress (never machine output)."""
-    return Console(stderr=True, highlight=False)
+    return Console(stderr=True, highlight=False, soft_wrap=True)
 
 
 def fail(err: ScenekitError) -> typer.Exit:

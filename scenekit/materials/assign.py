@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from scenekit.materials.itu import ItuTable
 from scenekit.materials.rules import NamingRules
@@ -72,13 +73,13 @@ def assign_materials(
         provenance = Provenance(
             decided_by="rule",
             rule=rule.id,
-            detail=f"name matches /{match.pattern}/ ({rule.source}); "
+            detail=f"name matches /{match.pattern}/ ({Path(rule.source).name}); "
             f"{itu_type} is the rule's first material valid at {frequency_hz / 1e9:g} GHz",
         )
         new = obj.model_copy(
             update={
                 "material": spec,
-                "category": rule.category,
+                "category": rules.category_of(obj.name) or rule.category,
                 "provenance": provenance,
                 "material_name": None,
             }
