@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import functools
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -157,7 +158,7 @@ def xml_to_scene(
             provenance, preferred = None, None
         if shape.shape_type != "ply" or shape.to_world is not None:
             rewritten.setdefault(shape.shape_type, []).append(shape.name)
-        meshes[shape.name] = shape_geometry(shape)
+        meshes[shape.name] = functools.partial(shape_geometry, shape)
         objects.append(
             SceneObject(
                 name=shape.name,
@@ -200,11 +201,22 @@ def convert_xml(
     frequency_hz: float = DEFAULT_FREQUENCY_HZ,
     overwrite: bool = False,
     table: ItuTable | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> ConvertReport:
-    """Read ``src``, check it, and write the scene dir ``out`` (all or nothing)."""
+    """Read ``src``, check it, and write the scene dir ``out`` (all or nothing).
+
+    ``progress(done, total)`` is called as objects are written.
+    """
     xml = read_mitsuba_xml(src, params)
     scene, meshes, changes = xml_to_scene(xml, default_material)
     lines = {s.name: s.material.line for s in xml.shapes if s.material is not None}
     check_materials(scene, table or load_itu_table(), frequency_hz, Path(src), lines)
-    write_scene_dir(scene, meshes, out, overwrite=overwrite)
+    total, done = len(scene.objects), [0]
+
+    def step() -> None:
+        done[0] += 1
+        if progress is not None:
+            progress(done[0], total)
+
+    write_scene_dir(scene, meshes, out, overwrite=overwrite, progress=step)
     return ConvertReport(scene=scene, out=out, changes=changes)

@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 from rich.markup import escape
 
-from scenekit.cli.options import err_console, fail, parse_frequency, parse_params
+from scenekit.cli.options import err_console, fail, parse_frequency, parse_params, progress_bar
 from scenekit.errors import ScenekitError
 
 
@@ -70,15 +70,17 @@ def convert(
         spec = None
         if default_material is not None:
             spec = RadioMaterialSpec(kind="itu", itu_type=table.get(default_material).name)
-        report = convert_xml(
-            resolve_scene_arg(src),
-            out,
-            params=parse_params(param or []),
-            default_material=spec,
-            frequency_hz=f_hz,
-            overwrite=force,
-            table=table,
-        )
+        with progress_bar("writing meshes") as update:
+            report = convert_xml(
+                resolve_scene_arg(src),
+                out,
+                params=parse_params(param or []),
+                default_material=spec,
+                frequency_hz=f_hz,
+                overwrite=force,
+                table=table,
+                progress=update,
+            )
     except ScenekitError as exc:
         raise fail(exc) from None
     for change in report.changes:

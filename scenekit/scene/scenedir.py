@@ -11,7 +11,7 @@ import json
 import os
 import shutil
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 from lxml import etree
@@ -29,7 +29,8 @@ MESH_DIR = "meshes"
 XML_VERSION = "2.1.0"
 VACUUM_COLOR = (0.9, 0.9, 0.9)  # Sionna 2.2 has no display colour for vacuum and fails without one
 
-MeshSource = Path | tuple[Vertices, Faces]
+MeshSource = Path | tuple[Vertices, Faces] | Callable[[], tuple[Vertices, Faces]]
+"""A mesh to put in a scene dir: a PLY to copy, arrays, or a loader called when needed."""
 
 
 def _clean_id(raw: str) -> str:
@@ -122,12 +123,19 @@ def _is_scene_dir(path: Path) -> bool:
 
 
 def write_scene_dir(
-    scene: Scene, meshes: Mapping[str, MeshSource], out: Path, *, overwrite: bool = False
+    scene: Scene,
+    meshes: Mapping[str, MeshSource],
+    out: Path,
+    *,
+    overwrite: bool = False,
+    progress: Callable[[], None] | None = None,
 ) -> None:
     """Write ``scene`` into ``out`` as a whole: nothing of ``out`` changes unless all succeeds.
 
-    ``meshes`` maps each object name to its mesh: arrays to write, or an existing PLY file to
-    copy byte for byte. Each object's ``mesh`` field must be ``meshes/<file>.ply``.
+    ``meshes`` maps each object name to its mesh: an existing PLY file to copy byte for
+    byte, arrays, or a loader (called one object at a time, so memory stays small).
+    Each object's ``mesh`` field must be ``meshes/<file>.ply``. ``progress`` is called
+    after each object.
     """
     out = Path(out)
     if out.exists():
@@ -156,7 +164,10 @@ def write_scene_dir(
                 read_ply_header(src)
                 shutil.copyfile(src, stage / rel)
             else:
-                write_ply(stage / rel, src[0], src[1], atomic=False)
+                vertices, faces = src() if callable(src) else src
+                write_ply(stage / rel, vertices, faces, atomic=False)
+            if progress is not None:
+                progress()
         (stage / SCENE_XML).write_bytes(xml)
         (stage / SCENE_JSON).write_bytes(scene_json_bytes(scene))
         os.sync()  # one flush for the whole staged folder before it is published
