@@ -15,13 +15,15 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e ".[dev]"
 	touch $@
 
-## Round trip on a Sionna example scene: convert, assign materials, retrace, compare.
+## Check the machine, turn a Blender-style export into a Sionna-ready scene dir with
+## naming rules, and prove the round trip on Sionna example scenes.
 demo: install
 	$(BIN)/scenekit doctor
+	$(BIN)/scenekit materials assign samples/blender_office/scene.xml -o $(OUT)/office \
+		--rules samples/blender_office/site_rules.toml --frequency 28GHz --force
 	$(BIN)/scenekit convert sionna:simple_street_canyon -o $(OUT)/street_canyon --force
-	$(BIN)/scenekit materials assign $(OUT)/street_canyon -o $(OUT)/street_canyon_rules --force --frequency 28GHz
 	$(BIN)/python bench/roundtrip.py simple_street_canyon munich
-	@echo "demo scene dirs are in $(OUT)/"
+	@echo "demo scene dirs are in $(OUT)/ (open $(OUT)/office/scene.json to see who chose each material)"
 
 ## The test suite (real Sionna RT on the CPU, real Open3D), then ruff and mypy.
 test: install
