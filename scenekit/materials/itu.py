@@ -17,7 +17,6 @@ import difflib
 import functools
 import math
 import re
-import tomllib
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,6 +27,7 @@ import numpy as np
 
 from scenekit.errors import FrequencyError, MaterialError
 from scenekit.resources import material_tables_dir
+from scenekit.tomlfile import load_toml
 
 __all__ = [
     "DEFAULT_FREQUENCY_HZ",
@@ -59,7 +59,6 @@ _NAME_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 _TOP_KEYS = ("version", "source", "materials")
 _MATERIAL_KEYS = ("bands", "description", "display_color")
 _BAND_KEYS = ("f_min_ghz", "f_max_ghz", "a", "b", "c", "d")
-_TOML_POS_RE = re.compile(r"\s*\(at line (\d+), column (\d+)\)\s*$")
 
 
 # -- Sionna's float32 arithmetic ------------------------------------------------------------
@@ -409,30 +408,7 @@ def _load_default() -> ItuTable:
 
 
 def _load(path: Path) -> ItuTable:
-    try:
-        with path.open("rb") as fh:
-            raw = fh.read(_MAX_TABLE_BYTES + 1)
-    except FileNotFoundError:
-        raise MaterialError("ITU table file not found", path=path) from None
-    except OSError as exc:
-        raise MaterialError(f"cannot read ITU table: {exc.strerror or exc}", path=path) from None
-    if len(raw) > _MAX_TABLE_BYTES:
-        raise MaterialError(
-            f"ITU table is larger than {_MAX_TABLE_BYTES} bytes; refusing to parse it", path=path
-        )
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise MaterialError(f"ITU table is not UTF-8 (byte {exc.start})", path=path) from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        msg = str(exc)
-        pos = _TOML_POS_RE.search(msg)
-        line = int(pos.group(1)) if pos else None
-        column = int(pos.group(2)) if pos else None
-        msg = _TOML_POS_RE.sub("", msg)
-        raise MaterialError(f"malformed TOML: {msg}", path=path, line=line, column=column) from None
+    data = load_toml(path, "ITU table file", MaterialError, _MAX_TABLE_BYTES)
     return _parse_table(data, path)
 
 

@@ -15,7 +15,6 @@ import difflib
 import hashlib
 import json
 import re
-import tomllib
 import unicodedata
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
@@ -36,6 +35,7 @@ from pydantic import (
 from scenekit.errors import ConfigError, MaterialError
 from scenekit.materials.itu import ItuTable, load_itu_table
 from scenekit.resources import material_tables_dir
+from scenekit.tomlfile import parse_toml, read_limited_text
 
 __all__ = [
     "CATEGORIES",
@@ -75,8 +75,6 @@ FORMAT_VERSION = 1
 MAX_THICKNESS_M = 5.0
 _MAX_FILE_BYTES = 1 << 20
 _ID_RE = re.compile(r"^[a-z0-9]+(?:-[a-z0-9]+)*$")
-_TOML_POS_RE = re.compile(r"\s*\(at line (\d+), column (\d+)\)\s*$")
-_TOML_EOF = "(at end of document)"
 _RULE_HEADER_RE = re.compile(r"^\s*\[\[\s*rule\s*\]\]")
 _MESH_PREFIX_RE = re.compile(r"^mesh[-_]", re.IGNORECASE)
 _SEPARATORS_RE = re.compile(r"[\W_]+")
@@ -270,38 +268,11 @@ def default_rules_path() -> Path:
 
 
 def _read_text(path: Path) -> str:
-    try:
-        with path.open("rb") as fh:
-            raw = fh.read(_MAX_FILE_BYTES + 1)
-    except FileNotFoundError:
-        raise ConfigError("naming rules file not found", path=path) from None
-    except IsADirectoryError:
-        raise ConfigError("naming rules path is a folder, not a TOML file", path=path) from None
-    except OSError as exc:
-        raise ConfigError(f"cannot read naming rules: {exc.strerror or exc}", path=path) from None
-    if len(raw) > _MAX_FILE_BYTES:
-        raise ConfigError(f"naming rules file is larger than {_MAX_FILE_BYTES} bytes", path=path)
-    try:
-        return raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"naming rules file is not UTF-8 (byte {exc.start})", path=path) from None
+    return read_limited_text(path, "naming rules file", ConfigError, _MAX_FILE_BYTES)
 
 
 def _parse_toml(text: str, path: Path) -> dict[str, Any]:
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        msg = str(exc)
-        line: int | None = getattr(exc, "lineno", None)
-        column: int | None = getattr(exc, "colno", None)
-        pos = _TOML_POS_RE.search(msg)
-        if pos:
-            line, column = line or int(pos.group(1)), column or int(pos.group(2))
-        elif msg.endswith(_TOML_EOF):
-            line = line or text.count("\n") + 1
-            column = column or len(text) - text.rfind("\n")
-        msg = _TOML_POS_RE.sub("", msg).removesuffix(_TOML_EOF).rstrip()
-        raise ConfigError(f"malformed TOML: {msg}", path=path, line=line, column=column) from None
+    return parse_toml(text, path, ConfigError)
 
 
 def _rule_lines(text: str) -> list[int]:

@@ -1,0 +1,64 @@
+"""Read small TOML data files (tables, rules, configs) with one-line, positioned errors."""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from scenekit.errors import ConfigError, ScenekitError
+
+MAX_TOML_BYTES = 1024 * 1024
+"""Largest data file we parse [bytes]; ours are a few KiB."""
+
+_POS = re.compile(r"\s*\(at line (\d+), column (\d+)\)\s*$")
+_EOF = "(at end of document)"
+
+
+def read_limited_text(
+    path: Path, what: str, error: type[ScenekitError] = ConfigError, max_bytes: int = MAX_TOML_BYTES
+) -> str:
+    """The UTF-8 text of ``path``; ``error`` (naming ``what``) if missing, a folder, too big."""
+    try:
+        with path.open("rb") as fh:
+            raw = fh.read(max_bytes + 1)
+    except FileNotFoundError:
+        raise error(f"{what} not found", path=path) from None
+    except IsADirectoryError:
+        raise error(f"{what} path is a folder, not a file", path=path) from None
+    except OSError as exc:
+        raise error(f"cannot read {what}: {exc.strerror or exc}", path=path) from None
+    if len(raw) > max_bytes:
+        raise error(f"{what} is larger than {max_bytes} bytes; refusing to parse it", path=path)
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise error(f"{what} is not UTF-8 (byte {exc.start})", path=path) from None
+
+
+def parse_toml(
+    text: str, path: Path | None, error: type[ScenekitError] = ConfigError
+) -> dict[str, Any]:
+    """Parse TOML text; syntax errors become ``error`` with line and column."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        msg = str(exc)
+        line: int | None = getattr(exc, "lineno", None)
+        column: int | None = getattr(exc, "colno", None)
+        pos = _POS.search(msg)
+        if pos:
+            line, column = line or int(pos.group(1)), column or int(pos.group(2))
+        elif msg.endswith(_EOF):
+            line = line or text.count("\n") + 1
+            column = column or len(text) - text.rfind("\n")
+        msg = _POS.sub("", msg).removesuffix(_EOF).rstrip()
+        raise error(f"malformed TOML: {msg}", path=path, line=line, column=column) from None
+
+
+def load_toml(
+    path: Path, what: str, error: type[ScenekitError] = ConfigError, max_bytes: int = MAX_TOML_BYTES
+) -> dict[str, Any]:
+    """Read and parse a TOML file (see :func:`read_limited_text` and :func:`parse_toml`)."""
+    return parse_toml(read_limited_text(path, what, error, max_bytes), path, error)
