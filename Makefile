@@ -25,7 +25,7 @@ demo: install
 	$(BIN)/python bench/roundtrip.py simple_street_canyon munich
 	@echo "demo scene dirs are in $(OUT)/ (open $(OUT)/office/scene.json to see who chose each material)"
 
-## The test suite (real Sionna RT on the CPU, real Open3D), then ruff and mypy.
+## The test suite (real Sionna RT on the CPU, real Open3D), then ruff, mypy and scenekit lint samples/.
 test: install
 	$(BIN)/python -m pytest -q
 	$(MAKE) --no-print-directory check
@@ -33,6 +33,7 @@ test: install
 check: install
 	$(BIN)/ruff check scenekit tests bench
 	$(BIN)/mypy
+	$(BIN)/scenekit lint samples/
 
 bench: install
 	$(BIN)/python bench/roundtrip.py

@@ -68,6 +68,9 @@ def test_assign_from_blender_export_loads_in_sionna(rt: ModuleType, tmp_path: Pa
     assert "site.toml" in objs["obj_17"]["provenance"]["detail"]
     assert objs["obj_17"]["material"]["thickness_m"] == 0.02
 
+    lint = runner.invoke(app, ["lint", str(out), "--frequency", "3.5GHz"])
+    assert lint.exit_code == 0, lint.stdout + lint.stderr  # what assign writes, lint calls clean
+
     scene = rt.load_scene(str(out / "scene.xml"), merge_shapes=False)
     assert sorted(scene.objects) == sorted(expect)
     for name, (_, itu_type) in expect.items():

@@ -49,9 +49,9 @@ def _root(
 
 
 def _register_all() -> None:
-    from scenekit.cli import convert, doctor, materials
+    from scenekit.cli import convert, doctor, lint, materials
 
-    for module in (convert, materials, doctor):
+    for module in (convert, materials, lint, doctor):
         module.register(app)
 
 

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import struct
 import zlib
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +16,7 @@ import numpy.typing as npt
 
 from scenekit.atomic import atomic_open
 from scenekit.errors import MeshError
+from scenekit.scene import ply
 
 Vertices = npt.NDArray[np.float32]
 Faces = npt.NDArray[np.int64]
@@ -24,61 +24,19 @@ Faces = npt.NDArray[np.int64]
 MESH_SUFFIXES = (".ply", ".obj", ".serialized")
 
 
-@dataclass(frozen=True)
-class PlyHeader:
-    """What a PLY header says, read without loading the body."""
-
-    format: str  # "ascii", "binary_little_endian" or "binary_big_endian"
-    vertex_count: int
-    face_count: int
-    properties: dict[str, list[str]] = field(default_factory=dict)  # element -> property names
-    header_bytes: int = 0
-
-
-def read_ply_header(path: Path) -> PlyHeader:
+def read_ply_header(path: Path) -> ply.Header:
     """Parse only the header of a PLY file (cheap: reads at most 64 KiB)."""
     try:
         with path.open("rb") as fh:
-            head = fh.read(65536)
+            head = fh.read(ply.MAX_HEADER)
     except FileNotFoundError:
         raise MeshError("mesh file not found", path=path) from None
     except OSError as exc:
         raise MeshError(f"cannot read mesh: {exc.strerror}", path=path) from None
-    if not head.startswith(b"ply"):
-        raise MeshError("not a PLY file (missing 'ply' magic)", path=path)
-    end = head.find(b"end_header")
-    if end < 0:
-        raise MeshError("PLY header has no 'end_header' in its first 64 KiB", path=path)
-    nl = head.find(b"\n", end)
-    header_bytes = (nl + 1) if nl >= 0 else len(head)
-    fmt = ""
-    counts: dict[str, int] = {}
-    props: dict[str, list[str]] = {}
-    current = ""
-    for raw in head[:end].decode("ascii", "replace").splitlines()[1:]:
-        parts = raw.split()
-        if not parts or parts[0] in ("comment", "obj_info"):
-            continue
-        if parts[0] == "format" and len(parts) >= 2:
-            fmt = parts[1]
-        elif parts[0] == "element" and len(parts) >= 3:
-            current = parts[1]
-            try:
-                counts[current] = int(parts[2])
-            except ValueError:
-                raise MeshError(f"bad PLY element count {parts[2]!r}", path=path) from None
-            props[current] = []
-        elif parts[0] == "property" and current:
-            props[current].append(parts[-1])
-    if fmt not in ("ascii", "binary_little_endian", "binary_big_endian"):
-        raise MeshError(f"unknown PLY format {fmt!r}", path=path)
-    return PlyHeader(
-        format=fmt,
-        vertex_count=counts.get("vertex", 0),
-        face_count=counts.get("face", 0),
-        properties=props,
-        header_bytes=header_bytes,
-    )
+    try:
+        return ply.read_header(head)
+    except ply.PlyError as exc:
+        raise MeshError(str(exc), path=path) from None
 
 
 def validate_mesh(vertices: Vertices, faces: Faces, path: Path | None = None) -> None:
@@ -113,87 +71,18 @@ def _read_with_trimesh(path: Path) -> tuple[Vertices, Faces]:
     return vertices, faces
 
 
-_PLY_TYPES = {
-    "char": "i1",
-    "int8": "i1",
-    "uchar": "u1",
-    "uint8": "u1",
-    "short": "i2",
-    "int16": "i2",
-    "ushort": "u2",
-    "uint16": "u2",
-    "int": "i4",
-    "int32": "i4",
-    "uint": "u4",
-    "uint32": "u4",
-    "float": "f4",
-    "float32": "f4",
-    "double": "f8",
-    "float64": "f8",
-}
-
-
-def _read_binary_ply(path: Path) -> tuple[Vertices, Faces] | None:
-    """Fast path for binary PLYs with scalar vertex properties and one face list property.
-
-    Returns None for layouts it does not handle (the caller falls back to trimesh).
-    """
+def _read_ply(path: Path) -> tuple[Vertices, Faces] | None:
+    """Triangle PLYs through :mod:`scenekit.scene.ply`; None for polygons (trimesh splits them)."""
     data = path.read_bytes()
-    end = data.find(b"end_header")
-    if end < 0:
-        return None
-    body_start = data.find(b"\n", end) + 1
-    lines = data[:end].decode("ascii", "replace").splitlines()
-    fmt = ""
-    elements: list[tuple[str, int, list[tuple[str, str | tuple[str, str]]]]] = []
-    for raw in lines[1:]:
-        parts = raw.split()
-        if not parts or parts[0] in ("comment", "obj_info"):
-            continue
-        if parts[0] == "format":
-            fmt = parts[1]
-        elif parts[0] == "element":
-            elements.append((parts[1], int(parts[2]), []))
-        elif parts[0] == "property" and elements:
-            if parts[1] == "list":
-                elements[-1][2].append((parts[4], (parts[2], parts[3])))
-            else:
-                elements[-1][2].append((parts[2], parts[1]))
-    if fmt not in ("binary_little_endian", "binary_big_endian"):
-        return None
-    order = "<" if fmt == "binary_little_endian" else ">"
-    pos = body_start
-    vertices: Vertices | None = None
-    faces: Faces | None = None
-    for name, count, props in elements:
-        if all(isinstance(t, str) for _, t in props):
-            try:
-                dtype = np.dtype([(p, order + _PLY_TYPES[str(t)]) for p, t in props])
-            except KeyError:
-                return None
-            block = np.frombuffer(data, dtype, count, pos)
-            pos += dtype.itemsize * count
-            if name == "vertex":
-                if not {"x", "y", "z"} <= set(block.dtype.names or ()):
-                    return None
-                vertices = np.stack([block["x"], block["y"], block["z"]], axis=1).astype(np.float32)
-        elif name == "face" and len(props) == 1 and isinstance(props[0][1], tuple):
-            count_t, item_t = props[0][1]
-            ct, it = np.dtype(order + _PLY_TYPES[count_t]), np.dtype(order + _PLY_TYPES[item_t])
-            if count == 0:
-                faces = np.zeros((0, 3), np.int64)
-                continue
-            tri = np.dtype([("n", ct), ("i", it, (3,))])
-            block = np.frombuffer(data, tri, count, pos)  # valid only if every face is a triangle
-            if not (block["n"] == 3).all():
-                return None
-            faces = block["i"].astype(np.int64)
-            pos += tri.itemsize * count
-        else:
+    try:
+        body = ply.read_body(data, ply.read_header(data))
+    except ply.PlyError as exc:
+        if "layout" in str(exc):
             return None
-    if vertices is None or faces is None:
+        raise MeshError(str(exc), path=path) from None
+    if body.face_sizes is not None:
         return None
-    return vertices, faces
+    return body.vertices.astype(np.float32), body.triangles
 
 
 def read_mesh(path: Path, shape_index: int = 0) -> tuple[Vertices, Faces]:
@@ -205,13 +94,7 @@ def read_mesh(path: Path, shape_index: int = 0) -> tuple[Vertices, Faces]:
     if suffix == ".serialized":
         vertices, faces = read_serialized(path, shape_index)
     elif suffix in (".ply", ".obj"):
-        fast = None
-        if suffix == ".ply":
-            read_ply_header(path)  # clear errors for non-PLY bytes before trimesh guesses
-            try:
-                fast = _read_binary_ply(path)
-            except (ValueError, KeyError, IndexError):
-                fast = None  # truncated or unusual: let trimesh have a go and report
+        fast = _read_ply(path) if suffix == ".ply" else None
         vertices, faces = fast if fast is not None else _read_with_trimesh(path)
     else:
         raise MeshError(

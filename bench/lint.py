@@ -1,0 +1,137 @@
+"""Benchmark ``scenekit lint``: shapes per second and the ratio to a bare lxml parse.
+
+Lints each bundled Sionna RT example scene (munich has 2,367 shapes) and a generated
+20,000-shape scene (20,000 small binary PLY meshes), three ways:
+
+* ``full``: the default (mesh headers and bodies read: NaN, non-triangle, degenerate);
+* ``headers``: ``--no-mesh-data`` (mesh files opened for their header only);
+* ``xml``: the mesh family off (``--ignore SK4``): the XML-only rules.
+
+``ratio`` is lint time divided by the time lxml takes to parse the same bytes with the
+same safe parser, both measured in this run (best of ``--repeat``). The mesh cache is
+cleared before every lint, so each measurement reads the mesh files again (the OS page
+cache stays warm). Run: ``python bench/lint.py`` (``--quick`` skips the big scenes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from lxml import etree
+
+from scenekit.lint import rules_mesh
+from scenekit.lint.config import LintConfig
+from scenekit.lint.engine import RunSettings, lint_file
+from scenekit.lint.runconfig import CliOverrides, run_from_config
+from scenekit.materials.itu import load_itu_table
+from scenekit.scene.mesh_io import ply_bytes
+from scenekit.scene.xmlsafe import make_parser
+
+
+def best(fn: Callable[[], object], repeat: int) -> float:
+    """Fastest of ``repeat`` wall-clock timings [s]."""
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return min(times)
+
+
+def generated_scene(folder: Path, n: int = 20_000) -> Path:
+    """A scene with ``n`` shapes, each its own 2-triangle PLY, over 4 materials."""
+    meshes = folder / "meshes"
+    meshes.mkdir(parents=True)
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], np.float32)
+    f = np.array([[0, 1, 2], [1, 3, 2]])
+    mats = ["concrete", "brick", "glass", "wood"]
+    parts = ['<scene version="2.1.0">\n']
+    for m in mats:
+        parts.append(
+            f'    <bsdf type="itu-radio-material" id="{m}">\n'
+            f'        <string name="type" value="{m}"/>\n'
+            '        <float name="thickness" value="0.1"/>\n    </bsdf>\n'
+        )
+    for i in range(n):
+        (meshes / f"o{i}.ply").write_bytes(ply_bytes(v + i, f))
+        parts.append(
+            f'    <shape type="ply" id="mesh-element_{i}">\n'
+            f'        <string name="filename" value="meshes/o{i}.ply"/>\n'
+            '        <boolean name="face_normals" value="true"/>\n'
+            f'        <ref id="{mats[i % 4]}" name="bsdf"/>\n    </shape>\n'
+        )
+    parts.append("</scene>\n")
+    path = folder / "generated.xml"
+    path.write_text("".join(parts))
+    return path
+
+
+def sionna_scenes() -> list[Path]:
+    spec = importlib.util.find_spec("sionna")
+    if spec is None or not spec.submodule_search_locations:
+        return []
+    root = Path(next(iter(spec.submodule_search_locations))) / "rt" / "scenes"
+    return sorted(p / f"{p.name}.xml" for p in root.iterdir() if (p / f"{p.name}.xml").is_file())
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument(
+        "--quick", action="store_true", help="skip san_francisco, florence and the 20k scene"
+    )
+    args = ap.parse_args()
+
+    table = load_itu_table()
+    modes: dict[str, RunSettings] = {
+        "full": run_from_config(LintConfig(), Path.cwd(), table=table)[0],
+        "headers": run_from_config(
+            LintConfig(), Path.cwd(), CliOverrides(check_mesh_data=False), table=table
+        )[0],
+        "xml": run_from_config(LintConfig(), Path.cwd(), CliOverrides(ignore=["SK4"]), table=table)[
+            0
+        ],
+    }
+    paths = sionna_scenes()
+    if args.quick:
+        paths = [p for p in paths if p.stem not in ("san_francisco", "florence")]
+    with tempfile.TemporaryDirectory() as tmp:
+        if not args.quick:
+            t = time.perf_counter()
+            paths.append(generated_scene(Path(tmp)))
+            print(
+                f"(generated the 20,000-shape scene in {time.perf_counter() - t:.1f} s)",
+                file=sys.stderr,
+            )
+        header = f"{'scene':32s} {'shapes':>7s} {'parse ms':>9s}"
+        for m in modes:
+            header += f" {m + ' ms':>10s} {'shapes/s':>9s} {'ratio':>6s}"
+        print(header)
+        for path in paths:
+            data = path.read_bytes()
+            root = etree.fromstring(data, make_parser())
+            shapes = sum(1 for _ in root.iter("shape"))
+            parse = best(lambda data=data: etree.fromstring(data, make_parser()), args.repeat)
+            row = f"{path.stem:32s} {shapes:7d} {parse * 1e3:9.1f}"
+            for run in modes.values():
+
+                def once(run: RunSettings = run, path: Path = path) -> None:
+                    rules_mesh._cache.clear()
+                    result = lint_file(path, run)
+                    assert result is not None
+
+                t = best(once, args.repeat)
+                row += f" {t * 1e3:10.1f} {shapes / t:9.0f} {t / parse:6.1f}"
+            print(row, flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,459 @@
+"""Lint one file or many: parse safely, run the rule families, suppress, select, fix.
+
+The engine never imports sionna, mitsuba, drjit or open3d. Findings are data; only I/O on
+the paths the user named (missing file, unreadable folder) raises :class:`ScenekitError`.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from lxml import etree
+
+from scenekit.errors import ConfigError, SceneFormatError
+from scenekit.lint import (
+    rules_frequency,
+    rules_materials,
+    rules_mesh,
+    rules_naming,
+    rules_xml,
+    suppressions,
+)
+from scenekit.lint.context import Check, Context, Settings, build_structure
+from scenekit.lint.findings import Finding, Position, Severity
+from scenekit.lint.fixes import apply_edits
+from scenekit.lint.locator import Locator
+from scenekit.lint.registry import BY_NAME, RULES, lookup
+from scenekit.scene.xmlsafe import MAX_DEPTH, MAX_XML_BYTES, make_parser
+
+FAMILIES: tuple[tuple[str, Check], ...] = (
+    ("SK0", rules_xml.check),
+    ("SK1", rules_materials.check),
+    ("SK2", rules_frequency.check),
+    ("SK3", rules_naming.check),
+    ("SK4", rules_mesh.check),
+)
+MAX_FIX_PASSES = 8
+SKIP_DIRS = frozenset({"node_modules", "__pycache__", "venv", "site-packages"})
+
+
+@dataclass
+class RunSettings:
+    """Everything one lint run needs, resolved from config and command line."""
+
+    settings: Settings = field(default_factory=Settings)
+    enabled: frozenset[str] = frozenset(RULES)
+    severity: dict[str, Severity] = field(default_factory=dict)
+    per_file_ignores: list[tuple[re.Pattern[str], frozenset[str]]] = field(default_factory=list)
+    base_dir: Path = field(default_factory=Path.cwd)
+    allow_suppressions: bool = True
+    exclude: list[re.Pattern[str]] = field(default_factory=list)
+
+
+@dataclass
+class FileResult:
+    """The outcome for one file."""
+
+    path: Path
+    findings: list[Finding]
+    fixed: int = 0
+    changed: bool = False
+
+
+# -- selection -------------------------------------------------------------------------
+
+
+def _specificity(selector: str, code: str, name: str) -> int | None:
+    s = selector.strip()
+    if s.upper() == "ALL":
+        return 0
+    if s.lower() == name:
+        return 5
+    up = s.upper()
+    if re.fullmatch(r"SK\d{0,3}", up) and code.startswith(up):
+        return len(up)
+    return None
+
+
+def check_selectors(selectors: Iterable[str], what: str) -> None:
+    """Refuse selectors that match no rule (with a did-you-mean)."""
+    import difflib
+
+    for s in selectors:
+        if any(_specificity(s, r.code, r.name) is not None for r in RULES.values()):
+            continue
+        options = [*RULES, *BY_NAME]
+        guess = difflib.get_close_matches(s.strip(), options, n=1)
+        hint = f'did you mean "{guess[0]}"?' if guess else "see scenekit lint --explain ALL"
+        raise ConfigError(f'{what}: "{s}" matches no rule', hint=hint)
+
+
+def resolve_selection(
+    select: Sequence[str] | None, extend_select: Sequence[str], ignore: Sequence[str]
+) -> frozenset[str]:
+    """Codes enabled by ruff-style selectors: the most specific selector wins; ties ignore."""
+    positive = list(select) if select is not None else ["ALL"]
+    positive += list(extend_select)
+    enabled = set()
+    for rule in RULES.values():
+        pos = [s for p in positive if (s := _specificity(p, rule.code, rule.name)) is not None]
+        neg = [s for p in ignore if (s := _specificity(p, rule.code, rule.name)) is not None]
+        if pos and (not neg or max(pos) > max(neg)):
+            enabled.add(rule.code)
+    return frozenset(enabled)
+
+
+def glob_to_regex(pattern: str) -> re.Pattern[str]:
+    """``**`` crosses folders, ``*`` and ``?`` do not; a pattern without ``/`` matches names."""
+    out = []
+    i = 0
+    p = pattern.replace("\\", "/")
+    while i < len(p):
+        if p.startswith("**/", i):
+            out.append("(?:.*/)?")
+            i += 3
+        elif p.startswith("**", i):
+            out.append(".*")
+            i += 2
+        elif p[i] == "*":
+            out.append("[^/]*")
+            i += 1
+        elif p[i] == "?":
+            out.append("[^/]")
+            i += 1
+        else:
+            out.append(re.escape(p[i]))
+            i += 1
+    body = "".join(out)
+    if "/" not in p:
+        body = "(?:.*/)?" + body
+    return re.compile(body + r"\Z")
+
+
+def _relative(path: Path, base: Path) -> str:
+    try:
+        return path.resolve().relative_to(base.resolve()).as_posix()
+    except ValueError:
+        return path.as_posix()
+
+
+# -- one file --------------------------------------------------------------------------
+
+
+def _finding(code: str, path: Path, message: str, line: int = 1, col: int = 1) -> Finding:
+    pos = Position(max(line, 1), max(col, 1))
+    return Finding(code, message, path, pos, pos)
+
+
+def _utf8_error(data: bytes) -> tuple[int, str] | None:
+    try:
+        data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        return exc.start, exc.reason
+    return None
+
+
+def _offset_position(data: bytes, offset: int) -> Position:
+    line = data.count(b"\n", 0, offset) + 1
+    start = data.rfind(b"\n", 0, offset) + 1
+    return Position(line, len(data[start:offset].decode("utf-8", "replace")) + 1)
+
+
+def sniff_root(data: bytes) -> str | None:
+    """The root element's tag from the first bytes, without parsing (None: can't tell)."""
+    pos = _skip_prolog(data)
+    if data.startswith(b"<!DOCTYPE", pos):
+        end = data.find(b">", pos)
+        bracket = data.find(b"[", pos, end if end > 0 else len(data))
+        if bracket > 0:
+            close = data.find(b"]", bracket)
+            end = data.find(b">", close) if close > 0 else -1
+        pos = _skip_prolog(data, end + 1) if end > 0 else len(data)
+    m = re.compile(rb"<([^\s/>!?]+)").match(data, pos)
+    if m is None:
+        return None
+    try:
+        return m.group(1).decode("ascii")
+    except UnicodeDecodeError:
+        return None
+
+
+def parse_findings(data: bytes, path: Path) -> tuple[etree._Element | None, list[Finding]]:
+    """Parse ``data`` safely; problems come back as SK001/SK002/SK003 findings."""
+    if len(data) > MAX_XML_BYTES:
+        return None, [
+            _finding(
+                "SK001",
+                path,
+                f"file is {len(data) / 2**20:.0f} MiB, larger than the "
+                f"{MAX_XML_BYTES // 2**20} MiB a scene may be",
+            )
+        ]
+    body = data[3:] if data.startswith(b"\xef\xbb\xbf") else data
+    bad = _utf8_error(body)
+    if bad is not None:
+        off = bad[0] + (len(data) - len(body))
+        pos = _offset_position(data, off)
+        return None, [
+            Finding(
+                "SK003",
+                f"file is not UTF-8 (byte 0x{data[off]:02x} at offset {off}: {bad[1]}); "
+                "save it as UTF-8",
+                path,
+                pos,
+                pos,
+                off,
+            )
+        ]
+    doctype = _prolog_doctype(data)
+    if doctype is not None:
+        pos = _offset_position(data, doctype)
+        return None, [
+            Finding(
+                "SK002",
+                "the file declares a DOCTYPE; scenekit refuses DTDs and entities (delete the "
+                "DOCTYPE and write values out)",
+                path,
+                pos,
+                pos,
+                doctype,
+            )
+        ]
+    try:
+        root = etree.fromstring(data, make_parser())
+    except etree.XMLSyntaxError as exc:
+        line, col = exc.position if exc.position else (1, 1)
+        msg = (exc.msg or str(exc)).split(", line ")[0]
+        return None, [_finding("SK001", path, f"malformed XML: {msg}", line, col)]
+    except ValueError as exc:
+        return None, [_finding("SK001", path, f"malformed XML: {exc}")]
+    if root is None:  # pragma: no cover - lxml raises instead
+        return None, [_finding("SK001", path, "empty document")]
+    tree = root.getroottree()
+    docinfo = tree.docinfo
+    if docinfo.doctype or docinfo.internalDTD is not None:
+        off = data.find(b"<!DOCTYPE")
+        pos = _offset_position(data, max(off, 0))
+        return None, [
+            Finding(
+                "SK002",
+                "the file declares a DOCTYPE; scenekit refuses DTDs and entities (delete the "
+                "DOCTYPE and write values out)",
+                path,
+                pos,
+                pos,
+                max(off, 0),
+            )
+        ]
+    for node in root.iter(etree.Entity):
+        return None, [
+            _finding(
+                "SK002",
+                path,
+                f"entity reference &{node.name}; is not allowed; write the text out",
+                node.sourceline or 1,
+            )
+        ]
+    return root, []
+
+
+_PROLOG_ITEM = re.compile(rb"\s+|<\?.*?\?>|<!--.*?-->", re.S)
+
+
+def _skip_prolog(data: bytes, pos: int = 0) -> int:
+    """Offset after the BOM, whitespace, comments and processing instructions at ``pos``."""
+    if pos == 0 and data.startswith(b"\xef\xbb\xbf"):
+        pos = 3
+    while True:
+        m = _PROLOG_ITEM.match(data, pos)
+        if m is None or m.end() == pos:
+            return pos
+        pos = m.end()
+
+
+def _prolog_doctype(data: bytes) -> int | None:
+    """Offset of a ``<!DOCTYPE`` in the prolog (before the root element), if any."""
+    pos = _skip_prolog(data)
+    return pos if data.startswith(b"<!DOCTYPE", pos) else None
+
+
+def lint_bytes(data: bytes, path: Path, run: RunSettings) -> FileResult | None:
+    """Lint one file's bytes; ``None`` when it is XML but not a Mitsuba ``<scene>``."""
+    root, early = parse_findings(data, path)
+    if root is None:
+        return FileResult(path, _finish(early, path, run))
+    if root.tag != "scene":
+        return None
+    locator = Locator(data)
+    depth = max((t.depth for t in locator.tags), default=0) + 1
+    if depth > MAX_DEPTH:
+        found = [
+            _finding(
+                "SK001", path, f"elements are nested {depth} deep (a scene may nest {MAX_DEPTH})"
+            )
+        ]
+        return FileResult(path, _finish(found, path, run))
+    elements = list(root.iter(etree.Element))
+    if len(elements) != len(locator.tags):  # pragma: no cover - defensive
+        raise AssertionError(
+            f"{path}: locator found {len(locator.tags)} tags, lxml {len(elements)}"
+        )
+    ctx = Context(
+        path=path, data=data, root=root, locator=locator, settings=run.settings, elements=elements
+    )
+    build_structure(ctx)
+    enabled = _enabled_for(path, run)
+    for prefix, family in FAMILIES:
+        if any(code.startswith(prefix) for code in enabled):
+            family(ctx)
+    findings = [f for f in ctx.findings if f.code in enabled]
+    if run.allow_suppressions:
+        meta: list[Finding] = []
+        report = suppressions.position_report(locator, meta, path)
+        directives = suppressions.parse(locator, report)
+        findings = suppressions.apply(directives, findings)
+        suppressions.unused(directives, locator, enabled, report)
+        findings += [f for f in suppressions.apply(directives, meta) if f.code in enabled]
+    return FileResult(path, _finish(findings, path, run, enabled))
+
+
+def _enabled_for(path: Path, run: RunSettings) -> frozenset[str]:
+    if not run.per_file_ignores:
+        return run.enabled
+    rel = _relative(path, run.base_dir)
+    drop: set[str] = set()
+    for pattern, codes in run.per_file_ignores:
+        if pattern.match(rel):
+            drop |= codes
+    return run.enabled - drop
+
+
+def _finish(
+    findings: list[Finding], path: Path, run: RunSettings, enabled: frozenset[str] | None = None
+) -> list[Finding]:
+    enabled = enabled if enabled is not None else _enabled_for(path, run)
+    out = []
+    for f in findings:
+        if f.code not in enabled:
+            continue
+        f.severity = run.severity.get(f.code, RULES[f.code].severity)
+        out.append(f)
+    out.sort(key=Finding.sort_key)
+    return out
+
+
+def read_scene_bytes(path: Path) -> bytes:
+    """Read a file the user named; IO problems are user errors (exit 2)."""
+    try:
+        size = path.stat().st_size
+        if size > MAX_XML_BYTES:
+            with path.open("rb") as fh:  # read just enough to report SK001
+                return fh.read(MAX_XML_BYTES + 1)
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise SceneFormatError("file not found", path=path) from None
+    except IsADirectoryError:
+        raise SceneFormatError("is a directory", path=path) from None
+    except OSError as exc:
+        raise SceneFormatError(f"cannot read file: {exc.strerror}", path=path) from None
+
+
+def lint_file(path: Path, run: RunSettings, *, fix: bool = False) -> FileResult | None:
+    """Lint (and with ``fix`` repair, atomically) one file; None when it is not a scene."""
+    data = read_scene_bytes(path)
+    result = lint_bytes(data, path, run)
+    if result is None or not fix:
+        return result
+    original = data
+    applied = 0
+    for _ in range(MAX_FIX_PASSES):
+        fixes = [f.fix for f in result.findings if f.fix is not None]
+        if not fixes:
+            break
+        new, n = apply_edits(data, fixes)
+        if new == data or n == 0:
+            break
+        after = lint_bytes(new, path, run)
+        if after is None or _errors(after) - _errors(result):
+            break  # a fix must never add errors; keep the last good text
+        data, result, applied = new, after, applied + n
+    if data != original:
+        from scenekit.atomic import write_bytes_atomic
+
+        try:
+            write_bytes_atomic(path, data)
+        except OSError as exc:
+            raise SceneFormatError(
+                f"cannot write the fixed file: {exc.strerror or exc}",
+                path=path,
+                hint="make the file and its folder writable, or lint without --fix",
+            ) from None
+        result.changed = True
+    result.fixed = applied
+    return result
+
+
+def _errors(result: FileResult) -> set[str]:
+    return {f.code for f in result.findings if f.severity is Severity.ERROR}
+
+
+# -- many files ------------------------------------------------------------------------
+
+
+def discover(paths: Sequence[Path], run: RunSettings) -> Iterator[tuple[Path, bool]]:
+    """Files to lint: ``(path, explicit)``; folders are searched for ``*.xml``."""
+    for p in paths:
+        if p.is_dir():
+            for dirpath, dirnames, filenames in os.walk(p):
+                dirnames[:] = sorted(
+                    d for d in dirnames if not d.startswith(".") and d not in SKIP_DIRS
+                )
+                for name in sorted(filenames):
+                    if name.lower().endswith(".xml"):
+                        f = Path(dirpath) / name
+                        rel = _relative(f, run.base_dir)
+                        if not any(x.match(rel) for x in run.exclude):
+                            yield f, False
+        elif p.exists() or p.is_symlink():
+            yield p, True
+        else:
+            raise SceneFormatError("no such file or folder", path=p)
+
+
+def lint_paths(
+    paths: Sequence[Path], run: RunSettings, *, fix: bool = False
+) -> tuple[list[FileResult], int]:
+    """Lint everything under ``paths``; returns (results for scenes, files skipped)."""
+    results: list[FileResult] = []
+    skipped = 0
+    for path, explicit in discover(paths, run):
+        if not explicit:
+            try:
+                with path.open("rb") as fh:
+                    head = fh.read(65536)
+            except OSError:
+                skipped += 1
+                continue
+            if sniff_root(head) != "scene":
+                skipped += 1
+                continue
+        result = lint_file(path, run, fix=fix)
+        if result is None:
+            skipped += 1
+        else:
+            results.append(result)
+    return results, skipped
+
+
+def explain(code: str) -> str:
+    """The documentation of one rule (code or name), for ``--explain``."""
+    rule = lookup(code)
+    if rule is None:
+        raise ConfigError(
+            f'unknown rule "{code}"', hint="codes look like SK102; names like unknown-itu-material"
+        )
+    return rule.explain()

@@ -1,0 +1,154 @@
+"""Safe fixes as minimal byte edits; the rest of the file stays byte-identical.
+
+A fix never re-serialises the tree. Edits are located with the start-tag locator; an
+element is deleted together with its own line(s) when nothing else shares them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import TYPE_CHECKING
+
+from lxml import etree
+
+from scenekit.lint.findings import Edit, Fix
+
+if TYPE_CHECKING:
+    from scenekit.lint.context import Context, Material
+
+DEFAULT_THICKNESS_M = "0.1"
+"""Sionna RT's ``DEFAULT_THICKNESS`` [m], used when a legacy bsdf gives none."""
+
+
+def _newline(data: bytes) -> bytes:
+    return b"\r\n" if b"\r\n" in data[:65536] else b"\n"
+
+
+def whole_lines_span(data: bytes, start: int, end: int) -> tuple[int, int]:
+    """Widen ``[start, end)`` to whole lines when only whitespace shares them."""
+    line_start = data.rfind(b"\n", 0, start) + 1
+    nl = data.find(b"\n", end)
+    line_end = len(data) if nl < 0 else nl + 1
+    if data[line_start:start].strip() == b"" and data[end:line_end].strip() == b"":
+        return line_start, line_end
+    return start, end
+
+
+def delete_span_fix(ctx: Context, start: int, end: int, description: str) -> Fix:
+    """Delete ``[start, end)`` (and its lines, when it stands alone on them)."""
+    s, e = whole_lines_span(ctx.data, start, end)
+    return Fix(description, (Edit(s, e, b""),))
+
+
+def delete_element_edit(ctx: Context, elem: etree._Element) -> Fix | None:
+    """A fix deleting ``elem`` entirely; None if it holds comments (suppressions would go)."""
+    tag = ctx.tag(elem)
+    if tag is None:
+        return None
+    if _directives_inside(ctx, tag.start, tag.end):
+        return None
+    return delete_span_fix(
+        ctx, tag.start, tag.end, f'remove unused <{elem.tag} id="{elem.get("id")}">'
+    )
+
+
+def _directives_inside(ctx: Context, start: int, end: int) -> bool:
+    return any(
+        start < c.start < end and c.text.lstrip().lower().startswith("scenekit")
+        for c in ctx.locator.comments
+    )
+
+
+def _indent_of(data: bytes, offset: int) -> bytes:
+    line_start = data.rfind(b"\n", 0, offset) + 1
+    prefix = data[line_start:offset]
+    return prefix if prefix.strip() == b"" else b""
+
+
+def legacy_rewrite_fix(ctx: Context, mat: Material) -> Fix | None:
+    """Rewrite a legacy ``mat-itu_*`` visual bsdf as the itu-radio-material Sionna builds.
+
+    Sionna's ``process_xml`` keeps: the id; the type from a direct ``<string name="type">``
+    child or else from the id; the thickness from a direct ``<float name="thickness">``
+    (default 0.1 m); the colour from the first ``<rgb>`` descendant named color,
+    reflectance or base_color (searched in that order). The rewrite writes exactly these,
+    so Sionna builds the same material from the new text.
+    """
+    elem = mat.elem
+    tag = ctx.tag(elem)
+    if tag is None or mat.itu_type is None or mat.id is None or "$" in (elem.get("id") or ""):
+        return None
+    data = ctx.data
+    if _directives_inside(ctx, tag.start, tag.end):
+        return None
+    kept = [data[c.start : c.end] for c in ctx.locator.comments if tag.start < c.start < tag.end]
+    id_span = ctx.locator.attr_span(tag, "id")
+    if id_span is None:
+        return None
+    raw_id = data[id_span[0] : id_span[1]]
+    type_elem = mat.itu_type_elem
+    itu_type = (type_elem.get("value") or "") if type_elem is not None else mat.itu_type
+    thickness_elem = next(
+        (c for c in elem if c.tag == "float" and c.get("name") == "thickness"), None
+    )
+    thickness = (
+        thickness_elem.get("value", DEFAULT_THICKNESS_M)
+        if thickness_elem is not None
+        else DEFAULT_THICKNESS_M
+    )
+    color: str | None = None
+    for pname in ("color", "reflectance", "base_color"):
+        found = elem.find(f".//rgb[@name='{pname}']")
+        if found is not None:
+            color = found.get("value")
+            break
+    nl = _newline(data)
+    indent = _indent_of(data, tag.start)
+    unit = b"\t" if indent.startswith(b"\t") else b"    "
+    children = [c for c in elem if isinstance(c.tag, str)]
+    if children:
+        first = ctx.tag(children[0])
+        if first is not None:
+            child_indent = _indent_of(data, first.start)
+            if child_indent.startswith(indent) and len(child_indent) > len(indent):
+                unit = child_indent[len(indent) :]
+    inner = indent + unit
+    quote = data[id_span[0] - 1 : id_span[0]]
+    lines = [
+        b'<bsdf type="itu-radio-material" id=' + quote + raw_id + quote + b">",
+        *(inner + c for c in kept),
+        inner + b'<string name="type" value="' + _esc(itu_type) + b'"/>',
+        inner + b'<float name="thickness" value="' + _esc(thickness) + b'"/>',
+    ]
+    if color is not None:
+        lines.append(inner + b'<rgb name="color" value="' + _esc(color) + b'"/>')
+    lines.append(indent + b"</bsdf>")
+    text = nl.join(lines)
+    return Fix(
+        f'rewrite "{mat.id}" as an explicit itu-radio-material of type "{itu_type}"',
+        (Edit(tag.start, tag.end, text),),
+    )
+
+
+def _esc(value: str) -> bytes:
+    return value.replace("&", "&amp;").replace('"', "&quot;").replace("<", "&lt;").encode("utf-8")
+
+
+def apply_edits(data: bytes, fixes: Iterable[Fix]) -> tuple[bytes, int]:
+    """Apply the fixes whose edits do not overlap an earlier one; returns (data, applied)."""
+    chosen: list[Edit] = []
+    applied = 0
+    for fix in sorted(fixes, key=lambda f: min(e.start for e in f.edits)):
+        edits = sorted(fix.edits, key=lambda e: e.start)
+        if any(_overlaps(e, c) for e in edits for c in chosen):
+            continue
+        chosen.extend(edits)
+        applied += 1
+    out = data
+    for e in sorted(chosen, key=lambda e: e.start, reverse=True):
+        out = out[: e.start] + e.text + out[e.end :]
+    return out, applied
+
+
+def _overlaps(a: Edit, b: Edit) -> bool:
+    return (a.start < b.end and b.start < a.end) or (a.start == b.start and a.end == b.end)

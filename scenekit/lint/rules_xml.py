@@ -1,0 +1,139 @@
+"""SK0xx: structure rules that need only the XML (versions, ids, refs, parameters, includes)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from scenekit.lint.context import PARAM_RE, Context, Material
+
+_VERSION = re.compile(r"^\s*\d+\.\d+\.\d+\s*$")
+
+
+def check(ctx: Context) -> None:
+    """Run every SK0xx rule that works on a parsed scene."""
+    root = ctx.root
+    version = root.get("version")
+    if version is None:
+        ctx.report("SK004", root, '<scene> has no version attribute; write version="2.1.0"')
+    elif not _VERSION.match(version):
+        ctx.report(
+            "SK004",
+            root,
+            f"scene version {version!r} is not MAJOR.MINOR.PATCH (e.g. 2.1.0)",
+            attr="version",
+        )
+
+    for eid, elems in ctx.ids.items():
+        if len(elems) > 1:
+            first = ctx.locator.position(ctx.span(elems[0], "id")[0])
+            for dup in elems[1:]:
+                ctx.report(
+                    "SK005",
+                    dup,
+                    f'duplicate id "{eid}" (first defined at line {first.line})',
+                    attr="id",
+                )
+
+    for elem in ctx.elements:
+        attrib = elem.attrib
+        if not attrib:
+            continue
+        for key, raw in attrib.items():
+            if "$" in raw:
+                for m in PARAM_RE.finditer(raw):
+                    if m.group(1) not in ctx.defaults:
+                        ctx.report(
+                            "SK007",
+                            elem,
+                            f'${m.group(1)} is not defined; add <default name="{m.group(1)}" '
+                            'value="..."/> under <scene>',
+                            attr=str(key),
+                        )
+        if elem.tag == "ref":
+            rid = ctx.value(elem, "id")
+            if rid is None:
+                ctx.report("SK006", elem, "<ref> has no id attribute")
+            elif rid not in ctx.ids and not ctx.unresolved(rid) and not ctx.has_includes:
+                known = sorted(i for i, e in ctx.ids.items() if e[0].tag == "bsdf")
+                hint = _closest(rid, known)
+                ctx.report(
+                    "SK006",
+                    elem,
+                    f'<ref id="{rid}"> points to no element'
+                    + (f'; did you mean "{hint}"?' if hint else ""),
+                    attr="id",
+                )
+        elif elem.tag == "include" and elem.getparent() is root:
+            _check_include(ctx, elem)
+
+    _check_name_collisions(ctx)
+
+
+def _closest(name: str, choices: list[str]) -> str | None:
+    import difflib
+
+    found = difflib.get_close_matches(name, choices, n=1, cutoff=0.6)
+    return found[0] if found else None
+
+
+def _check_include(ctx: Context, elem: object) -> None:
+    from lxml import etree
+
+    assert isinstance(elem, etree._Element)
+    raw = ctx.value(elem, "filename")
+    if raw is None:
+        ctx.report("SK009", elem, "<include> has no filename attribute")
+        return
+    if ctx.unresolved(raw):
+        return
+    target = Path(raw)
+    if target.is_absolute() or not _inside(ctx, ctx.scene_dir / target):
+        ctx.report(
+            "SK009", elem, f'included file "{raw}" lies outside the scene folder', attr="filename"
+        )
+    elif not (ctx.scene_dir / target).is_file():
+        ctx.report("SK009", elem, f'included file "{raw}" not found', attr="filename")
+
+
+def _inside(ctx: Context, path: Path) -> bool:
+    from scenekit.lint.rules_mesh import inside
+
+    return inside(ctx, path)
+
+
+def _check_name_collisions(ctx: Context) -> None:
+    """Objects and used materials share one namespace in Sionna RT."""
+    used: dict[str, Material] = {}
+    for shape in ctx.shapes:
+        m = shape.material
+        if m is not None and m.id is not None and m.name is not None:
+            used.setdefault(m.id, m)
+    seen: dict[str, str] = {}
+    for m in used.values():
+        assert m.name is not None
+        if m.name in seen:
+            ctx.report(
+                "SK008",
+                m.elem,
+                f'material "{m.id}" is named "{m.name}" in Sionna RT, like {seen[m.name]}; '
+                "rename one of them",
+                attr="id",
+            )
+        else:
+            seen[m.name] = f'material "{m.id}"'
+    for shape in ctx.shapes:
+        name = shape.object_name
+        if name is None or len(ctx.ids.get(shape.id or "", ())) > 1:
+            continue  # duplicate ids are SK005
+        other = seen.get(name)
+        if other is not None:
+            ctx.report(
+                "SK008",
+                shape.elem,
+                f'object "{name}" has the same name as {other}; Sionna RT refuses that '
+                "(always with merge_shapes=False): rename one of them",
+                attr="id",
+            )
+        else:
+            seen[name] = f'object "{shape.id}"'

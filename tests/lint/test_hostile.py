@@ -1,0 +1,175 @@
+"""Hostile input: every case is a finding (or a clean user error) in well under a second."""
+
+from __future__ import annotations
+
+import os
+import socket
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from scenekit.lint import engine
+from scenekit.lint.engine import lint_file
+
+from .helpers import run_settings
+
+GOOD_TAIL = '<shape type="cube" id="c"><ref id="m"/></shape></scene>'
+
+
+@pytest.fixture(autouse=True)
+def no_network(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+    """Any attempt to open a connection fails the test."""
+
+    def refuse(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the linter tried to use the network")
+
+    monkeypatch.setattr(socket.socket, "connect", refuse)
+    monkeypatch.setattr(socket, "create_connection", refuse)
+    yield
+
+
+def _lint(path: Path) -> list[tuple[str, str]]:
+    start = time.perf_counter()
+    result = lint_file(path, run_settings())
+    elapsed = time.perf_counter() - start
+    assert elapsed < 1.0, f"took {elapsed:.2f} s"
+    assert result is not None
+    return [(f.code, f.message) for f in result.findings]
+
+
+def test_billion_laughs(tmp_path: Path) -> None:
+    ents = '<!ENTITY lol "lol">' + "".join(
+        f'<!ENTITY lol{i} "{"&lol{};".format(i - 1 if i > 1 else "") * 10}">' for i in range(1, 10)
+    )
+    p = tmp_path / "bomb.xml"
+    p.write_text(
+        f'<?xml version="1.0"?><!DOCTYPE scene [{ents}]><scene version="2.1.0">&lol9;</scene>'
+    )
+    assert [c for c, _ in _lint(p)] == ["SK002"]
+
+
+def test_external_entity_is_never_read(tmp_path: Path) -> None:
+    secret = tmp_path / "secret.txt"
+    secret.write_text("TOP-SECRET-VALUE")
+    for body in ('<float name="x" value="&x;"/>', "&x;"):
+        p = tmp_path / "xxe.xml"
+        p.write_text(
+            f'<!DOCTYPE scene [<!ENTITY x SYSTEM "file://{secret}">]><scene version="2.1.0">{body}</scene>'
+        )
+        found = _lint(p)
+        assert [c for c, _ in found] in (["SK002"], ["SK001"])
+        assert all("TOP-SECRET" not in m for _, m in found)
+
+
+def test_external_dtd_over_network_is_not_fetched(tmp_path: Path) -> None:
+    p = tmp_path / "dtd.xml"
+    p.write_text('<!DOCTYPE scene SYSTEM "http://198.51.100.7/evil.dtd"><scene version="2.1.0"/>')
+    assert [c for c, _ in _lint(p)] == ["SK002"]
+
+
+def test_parameter_entity(tmp_path: Path) -> None:
+    p = tmp_path / "pe.xml"
+    p.write_text(
+        '<!DOCTYPE scene [<!ENTITY % pe SYSTEM "http://198.51.100.7/x.dtd"> %pe;]>'
+        '<scene version="2.1.0"/>'
+    )
+    assert [c for c, _ in _lint(p)] in (["SK002"], ["SK001"])
+
+
+def test_deeply_nested(tmp_path: Path) -> None:
+    for depth in (100, 100_000):
+        p = tmp_path / f"deep{depth}.xml"
+        p.write_text('<scene version="2.1.0">' + "<a>" * depth + "</a>" * depth + "</scene>")
+        found = _lint(p)
+        assert [c for c, _ in found] == ["SK001"], found
+
+
+def test_huge_text_node(tmp_path: Path) -> None:
+    p = tmp_path / "huge.xml"
+    p.write_bytes(b'<scene version="2.1.0"><a>' + b"x" * (11 * 2**20) + b"</a></scene>")
+    assert [c for c, _ in _lint(p)] == ["SK001"]
+
+
+def test_file_over_the_size_cap(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(engine, "MAX_XML_BYTES", 1 << 20)
+    p = tmp_path / "big.xml"
+    with p.open("wb") as fh:
+        fh.write(b'<scene version="2.1.0">')
+        fh.write(b"<!-- padding -->\n" * 200_000)
+        fh.write(b"</scene>")
+    found = _lint(p)
+    assert [c for c, _ in found] == ["SK001"] and "larger than" in found[0][1]
+
+
+def test_binary_garbage(tmp_path: Path) -> None:
+    p = tmp_path / "garbage.xml"
+    p.write_bytes(os.urandom(4096))
+    assert [c for c, _ in _lint(p)] in (["SK003"], ["SK001"])
+    p.write_bytes(b"\x00" * 100)
+    assert [c for c, _ in _lint(p)] == ["SK001"]
+
+
+def test_non_utf8(tmp_path: Path) -> None:
+    p = tmp_path / "latin1.xml"
+    p.write_bytes(
+        b'<?xml version="1.0" encoding="ISO-8859-1"?>\n<scene version="2.1.0"><!-- caf\xe9 --></scene>'
+    )
+    found = _lint(p)
+    assert [c for c, _ in found] == ["SK003"] and "0xe9" in found[0][1]
+    p.write_bytes('<scene version="2.1.0"/>'.encode("utf-16"))
+    assert [c for c, _ in _lint(p)] == ["SK003"]
+
+
+def test_utf8_bom_is_fine(tmp_path: Path) -> None:
+    p = tmp_path / "bom.xml"
+    p.write_bytes(b"\xef\xbb\xbf" + b'<scene version="2.1.0"/>')
+    assert _lint(p) == []
+
+
+def test_empty_and_truncated(tmp_path: Path) -> None:
+    for text in ("", "<scene", '<scene version="2.1.0"><shape>'):
+        p = tmp_path / "t.xml"
+        p.write_text(text)
+        assert [c for c, _ in _lint(p)] == ["SK001"], text
+
+
+def test_not_a_scene_is_skipped(tmp_path: Path) -> None:
+    p = tmp_path / "pom.xml"
+    p.write_text("<project><modelVersion>4.0.0</modelVersion></project>")
+    assert lint_file(p, run_settings()) is None
+
+
+def test_missing_file_is_a_user_error(tmp_path: Path) -> None:
+    from scenekit.errors import ScenekitError
+
+    with pytest.raises(ScenekitError, match="file not found"):
+        lint_file(tmp_path / "nope.xml", run_settings())
+
+
+def test_unicode_columns(tmp_path: Path) -> None:
+    p = tmp_path / "u.xml"
+    p.write_text(
+        '<scene version="2.1.0"><!-- ünïcödé --><bsdf type="itu-radio-material" id="é">'
+        '<string name="type" value="concret"/></bsdf>' + GOOD_TAIL.replace('"m"', '"é"'),
+        "utf-8",
+    )
+    result = lint_file(p, run_settings())
+    assert result is not None
+    f = next(f for f in result.findings if f.code == "SK102")
+    line = p.read_text("utf-8").splitlines()[f.start.line - 1]
+    assert line[f.start.column - 1 : f.end.column - 1] == "concret"
+
+
+def test_directory_search_finds_hostile_scenes(tmp_path: Path) -> None:
+    from scenekit.lint.engine import lint_paths
+
+    (tmp_path / "bomb.xml").write_text(
+        '<!DOCTYPE scene [<!ENTITY a "b">]>\n<scene version="2.1.0">&a;</scene>'
+    )
+    (tmp_path / "long_header.xml").write_text("<!-- <bsdf> " + "x" * 10_000 + " -->\n<scene/>")
+    (tmp_path / "other.xml").write_text("<!-- <scene> --><project/>")
+    results, skipped = lint_paths([tmp_path], run_settings())
+    got = {r.path.name: [f.code for f in r.findings] for r in results}
+    assert got == {"bomb.xml": ["SK002"], "long_header.xml": ["SK004"]} and skipped == 1
