@@ -175,4 +175,7 @@ def assign_cmd(
 
 def register(app: typer.Typer) -> None:
     """Add the ``materials`` group to the app."""
+    from scenekit.cli.materials_check import register as _register_check
+
+    _register_check(materials_app)
     app.add_typer(materials_app, name="materials")
