@@ -209,11 +209,16 @@ def run_doctor(check_ray_tracer: bool = True, timeout_s: float = DEFAULT_TIMEOUT
     problems: list[str] = []
     backend: BackendInfo | None = None
     backend_error: str | None = None
-    try:
-        backend = choose_variant()
-    except ScenekitError as err:
-        backend_error = err.one_line()
+    versions = _all_versions()
+    if versions.get("sionna-rt") == "not installed":
+        backend_error = "sionna-rt is not installed; pip install 'scenekit[rt]' (or 'scenekit[all]')"
         problems.append(backend_error)
+    else:
+        try:
+            backend = choose_variant()
+        except ScenekitError as err:
+            backend_error = err.one_line()
+            problems.append(backend_error)
 
     open3d_error: str | None = None
     try:
@@ -233,7 +238,7 @@ def run_doctor(check_ray_tracer: bool = True, timeout_s: float = DEFAULT_TIMEOUT
     return DoctorReport(
         backend=backend,
         backend_error=backend_error,
-        versions=_all_versions(),
+        versions=versions,
         open3d_ok=open3d_error is None,
         open3d_error=open3d_error,
         libusb=libusb_source(),

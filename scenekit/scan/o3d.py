@@ -71,7 +71,7 @@ def import_open3d() -> ModuleType:
             if "libusb" in text:
                 hint = _LIBUSB_FIX if source is None else f"{_LIBUSB_FIX}; loaded from {source}"
             else:
-                hint = "pip install 'open3d>=0.18,<0.21'"
+                hint = "pip install 'scenekit[scan]' (open3d>=0.18,<0.21)"
             raise BackendError(f"cannot import open3d: {text}", hint=hint) from exc
 
 
