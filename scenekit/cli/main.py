@@ -49,9 +49,9 @@ def _root(
 
 
 def _register_all() -> None:
-    from scenekit.cli import convert, doctor, lint, materials
+    from scenekit.cli import convert, doctor, lint, materials, osm
 
-    for module in (convert, materials, lint, doctor):
+    for module in (convert, materials, lint, osm, doctor):
         module.register(app)
 
 

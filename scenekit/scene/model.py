@@ -85,12 +85,26 @@ class SceneObject(_Strict):
         return value
 
 
+class GeoOrigin(_Strict):
+    """Where the scene's local frame sits on Earth (WGS84).
+
+    The scene's x, y, z [m] are east, north and up of this point, in the local tangent
+    plane (East-North-Up); ``height_m`` is the origin's height above the WGS84 ellipsoid.
+    """
+
+    lat_deg: float = Field(ge=-90, le=90, description="latitude of the origin [deg]")
+    lon_deg: float = Field(ge=-180, le=180, description="longitude of the origin [deg]")
+    height_m: float = Field(0.0, description="ellipsoidal height of the origin [m]")
+    frame: Literal["enu"] = "enu"
+
+
 class Scene(_Strict):
     """A scene: its objects in order, and where it came from."""
 
     schema_version: int = SCHEMA_VERSION
     generator: str = ""
     source: str | None = None
+    geo_origin: GeoOrigin | None = None
     objects: tuple[SceneObject, ...] = ()
 
     @model_validator(mode="after")
