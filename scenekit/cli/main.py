@@ -49,9 +49,9 @@ def _root(
 
 
 def _register_all() -> None:
-    from scenekit.cli import convert, doctor, lint, materials, osm
+    from scenekit.cli import convert, doctor, lint, materials, osm, simulate
 
-    for module in (convert, materials, lint, osm, doctor):
+    for module in (convert, materials, lint, simulate, osm, doctor):
         module.register(app)
 
 

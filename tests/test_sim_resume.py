@@ -1,0 +1,122 @@
+"""Crash safety: a SIGKILLed run leaves no manifest; ``--resume`` gives byte-identical shards."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import typer
+from typer.testing import CliRunner
+
+from scenekit.cli.simulate import register
+
+from .test_sim_sionna import tiny_scene_dir
+
+N_RX = 12
+
+
+def _app() -> typer.Typer:
+    app = typer.Typer(add_completion=False)
+    register(app)
+
+    @app.callback()
+    def _root() -> None:
+        """test app"""
+
+    return app
+
+
+def _config(path: Path) -> Path:
+    pts = ", ".join(
+        f"[{15 * math.cos(2 * math.pi * k / N_RX):.3f}, {15 * math.sin(2 * math.pi * k / N_RX):.3f}, 1.5]"
+        for k in range(N_RX)
+    )
+    path.write_text(
+        f"""
+frequency_hz = 28e9
+[tx_array]
+num_cols = 2
+[[transmitters]]
+name = "ap"
+position_m = [0.0, 10.0, 3.0]
+[[receivers]]
+kind = "points"
+positions_m = [{pts}]
+[solver]
+max_depth = 1
+samples_per_src = 20000
+[output]
+receivers_per_shard = 1
+images = false
+""",
+        encoding="utf-8",
+    )
+    return path
+
+
+def test_sigkill_then_resume_is_byte_identical(tmp_path: Path) -> None:
+    scene = tiny_scene_dir(tmp_path / "scene")
+    cfg = _config(tmp_path / "sim.toml")
+    runner = CliRunner()
+    app = _app()
+
+    ref = tmp_path / "ref"
+    res = runner.invoke(app, ["simulate", str(scene), "-c", str(cfg), "-o", str(ref), "--json"])
+    assert res.exit_code == 0, res.output
+    summary = json.loads(res.stdout)
+    assert summary["shards"] == N_RX and summary["samples"] == N_RX
+
+    again = runner.invoke(app, ["simulate", str(scene), "-c", str(cfg), "-o", str(ref)])
+    assert again.exit_code == 2 and "already exists" in again.stderr and "--resume" in again.stderr
+
+    run = tmp_path / "run"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "scenekit.cli.simulate",
+            "simulate",
+            str(scene),
+            "-c",
+            str(cfg),
+            "-o",
+            str(run),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    first = run / "shards" / "samples-00000.h5"
+    deadline = time.monotonic() + 120
+    while not first.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.005)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert not (run / "manifest.csv").exists()  # nothing points at a partial shard
+    done = sorted((run / "shards").glob("samples-*.h5"))
+    assert 1 <= len(done) < N_RX
+    for path in done:  # whatever has its final name is complete
+        with h5py.File(path, "r") as h5:
+            assert h5["paths/a"].shape[0] == 1
+
+    res = runner.invoke(
+        app, ["simulate", str(scene), "-c", str(cfg), "-o", str(run), "--resume", "--json"]
+    )
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)["shards_reused"] == len(done)
+    for k in range(N_RX):
+        name = f"shards/samples-{k:05d}.h5"
+        assert (run / name).read_bytes() == (ref / name).read_bytes(), name
+    assert (run / "manifest.csv").read_text() == (ref / "manifest.csv").read_text()
+    assert not list((run / "shards").glob(".*"))
+
+    changed = cfg.read_text().replace("max_depth = 1", "max_depth = 2")
+    cfg.write_text(changed)
+    res = runner.invoke(app, ["simulate", str(scene), "-c", str(cfg), "-o", str(run), "--resume"])
+    assert res.exit_code == 2 and "config_sha256 changed" in res.stderr
