@@ -24,24 +24,25 @@ def _fsync_dir(folder: Path) -> None:
 
 
 @contextlib.contextmanager
-def atomic_open(
-    dest: Path | str, mode: str = "wb", *, keep_mode: bool = True
-) -> Iterator[IO[bytes]]:
-    """Open a temporary file next to ``dest``; on a clean exit it replaces ``dest`` atomically.
+def atomic_path(
+    dest: Path | str, *, keep_mode: bool = True, suffix: str = ".tmp"
+) -> Iterator[Path]:
+    """Yield a temporary path next to ``dest``; on a clean exit it replaces ``dest`` atomically.
 
-    On an exception the temporary file is removed and ``dest`` is left as it was. When
-    ``dest`` exists and ``keep_mode`` is true its permission bits are copied.
+    The caller writes (and closes) the file at the yielded path, with any library (h5py,
+    numpy, ...). It is then fsynced and renamed over ``dest``. On an exception the
+    temporary file is removed and ``dest`` is left as it was. When ``dest`` exists and
+    ``keep_mode`` is true its permission bits are kept; otherwise the umask applies.
+    ``suffix`` ends the temporary name (``.tmp.png`` for writers that go by extension).
     """
-    if "b" not in mode or "w" not in mode:
-        raise ValueError("atomic_open writes binary files only: use mode 'wb'")
     dest = Path(dest)
     dest.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".tmp")
+    fd, tmp_name = tempfile.mkstemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=suffix)
+    os.close(fd)
     tmp = Path(tmp_name)
     try:
-        with os.fdopen(fd, mode) as fh:
-            yield fh
-            fh.flush()
+        yield tmp
+        with open(tmp, "rb+") as fh:
             os.fsync(fh.fileno())
         if keep_mode and dest.exists():
             os.chmod(tmp, dest.stat().st_mode & 0o7777)
@@ -55,6 +56,17 @@ def atomic_open(
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
         raise
+
+
+@contextlib.contextmanager
+def atomic_open(
+    dest: Path | str, mode: str = "wb", *, keep_mode: bool = True
+) -> Iterator[IO[bytes]]:
+    """Open a binary file that replaces ``dest`` atomically when the block exits cleanly."""
+    if "b" not in mode or "w" not in mode:
+        raise ValueError("atomic_open writes binary files only: use mode 'wb'")
+    with atomic_path(dest, keep_mode=keep_mode) as tmp, open(tmp, mode) as fh:
+        yield fh
 
 
 def write_bytes_atomic(dest: Path | str, data: bytes) -> None:

@@ -14,7 +14,13 @@ from scenekit.materials.itu import DEFAULT_FREQUENCY_HZ, ItuTable, load_itu_tabl
 from scenekit.scene.mesh_io import Faces, Vertices, read_mesh, validate_mesh
 from scenekit.scene.mitsuba_xml import XmlScene, XmlShape, read_mitsuba_xml
 from scenekit.scene.model import Provenance, RadioMaterialSpec, Scene, SceneObject
-from scenekit.scene.scenedir import MESH_DIR, MeshSource, write_scene_dir
+from scenekit.scene.scenedir import (
+    MESH_DIR,
+    MeshSource,
+    mesh_sources,
+    read_scene_dir,
+    write_scene_dir,
+)
 
 _CUBE_V = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=np.float32)
 _CUBE_F = np.array(
@@ -190,6 +196,20 @@ def xml_to_scene(
             "or pass --default-material concrete and refine with `scenekit materials assign`",
         )
     return Scene(source=str(xml.path), objects=tuple(objects)), meshes, changes
+
+
+def load_scene_input(path: Path) -> tuple[Scene, dict[str, MeshSource]]:
+    """A scene dir, or a Mitsuba XML file read as one (shapes may lack a material).
+
+    Returns the scene model and where each object's mesh comes from, ready for
+    :func:`scenekit.scene.scenedir.write_scene_dir`.
+    """
+    path = Path(path)
+    if path.is_file() and path.suffix.lower() == ".xml":
+        scene, meshes, _ = xml_to_scene(read_mitsuba_xml(path), allow_unassigned=True)
+        return scene, meshes
+    scene = read_scene_dir(path)
+    return scene, mesh_sources(scene, path)
 
 
 def convert_xml(

@@ -124,24 +124,18 @@ def assign_cmd(
 
     Example: scenekit materials assign scenes/office -o scenes/office --force -f 28GHz
     """
-    from scenekit.convert import check_materials, xml_to_scene
+    from scenekit.convert import check_materials, load_scene_input
     from scenekit.materials.assign import assign_materials
     from scenekit.materials.itu import load_itu_table
     from scenekit.materials.rules import load_naming_rules
-    from scenekit.scene.mitsuba_xml import read_mitsuba_xml
-    from scenekit.scene.scenedir import MeshSource, mesh_sources, read_scene_dir, write_scene_dir
+    from scenekit.scene.scenedir import write_scene_dir
 
     f_hz = parse_frequency(frequency)
     console = err_console()
     try:
         table = load_itu_table()
         naming = load_naming_rules(rules or [])
-        meshes: dict[str, MeshSource]
-        if scene_path.is_file() and scene_path.suffix.lower() == ".xml":
-            scene, meshes, _ = xml_to_scene(read_mitsuba_xml(scene_path), allow_unassigned=True)
-        else:
-            scene = read_scene_dir(scene_path)
-            meshes = mesh_sources(scene, scene_path)
+        scene, meshes = load_scene_input(scene_path)
         result = assign_materials(
             scene, naming, table, f_hz, force=force, only_unassigned=only_unassigned
         )

@@ -134,7 +134,7 @@ def check_cmd(
     --base-url http://127.0.0.1:11434/v1 --model qwen2.5:7b --apply -o scenes/office
     """
     from scenekit.atomic import write_text_atomic
-    from scenekit.convert import check_materials, xml_to_scene
+    from scenekit.convert import check_materials, load_scene_input
     from scenekit.materials.checkers.cache import AnswerCache, default_cache_dir
     from scenekit.materials.checkers.classes import mesh_loader
     from scenekit.materials.checkers.config import load_checker_config
@@ -142,8 +142,7 @@ def check_cmd(
     from scenekit.materials.checkers.review import apply_review, report_rows, review_scene
     from scenekit.materials.itu import load_itu_table
     from scenekit.materials.rules import load_naming_rules
-    from scenekit.scene.mitsuba_xml import read_mitsuba_xml
-    from scenekit.scene.scenedir import MeshSource, mesh_sources, read_scene_dir, write_scene_dir
+    from scenekit.scene.scenedir import write_scene_dir
 
     f_hz = parse_frequency(frequency)
     console = err_console()
@@ -166,12 +165,7 @@ def check_cmd(
         the_checker = create_checker(settings)
         table = load_itu_table()
         naming = load_naming_rules(rules or [])
-        meshes: dict[str, MeshSource]
-        if scene_path.is_file() and scene_path.suffix.lower() == ".xml":
-            scene, meshes, _ = xml_to_scene(read_mitsuba_xml(scene_path), allow_unassigned=True)
-        else:
-            scene = read_scene_dir(scene_path)
-            meshes = mesh_sources(scene, scene_path)
+        scene, meshes = load_scene_input(scene_path)
         cache = None if no_cache else AnswerCache(cache_dir or default_cache_dir())
         with progress_bar(f"asking {the_checker.name}") as update:
             review = review_scene(

@@ -7,9 +7,6 @@ renamed, so a half-written video is never visible.
 
 from __future__ import annotations
 
-import contextlib
-import os
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
+from scenekit.atomic import atomic_path
 from scenekit.dataset.plots import heatmap_axes
 
 __all__ = ["TrajectoryFrame", "write_trajectory_mp4"]
@@ -72,44 +70,32 @@ def write_trajectory_mp4(
     ax.add_collection(lines)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".mp4")
-    os.close(fd)
-    tmp = Path(tmp_name)
     try:
-        writer = imageio_ffmpeg.write_frames(
-            str(tmp),
-            (width, height),
-            fps=fps,
-            codec="libx264",
-            pix_fmt_out="yuv420p",
-            macro_block_size=16,
-            ffmpeg_log_level="error",
-        )
-        writer.send(None)
-        for f in frames:
-            dot.set_data([f.rx[0]], [f.rx[1]])
-            segs = [p[:, :2] for p in f.paths]
-            lines.set_segments(segs)
-            if segs:
-                g = np.asarray(f.path_gains_db, dtype=np.float64)
-                lines.set_array(g)
-                lines.set_clim(float(g.max()) - 40.0, float(g.max()) + 1e-6)
-            gain = "no path" if not np.isfinite(f.path_gain_db) else f"{f.path_gain_db:.1f} dB"
-            ax.set_title(f"{title}  t = {f.time_s:.2f} s  gain {gain}")
-            fig.canvas.draw()
-            rgba = np.asarray(fig.canvas.buffer_rgba())  # type: ignore[attr-defined]
-            writer.send(np.ascontiguousarray(rgba[:height, :width, :3]))
-        writer.close()
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
-        raise
+        with atomic_path(path, keep_mode=False, suffix=".tmp.mp4") as tmp:
+            writer = imageio_ffmpeg.write_frames(
+                str(tmp),
+                (width, height),
+                fps=fps,
+                codec="libx264",
+                pix_fmt_out="yuv420p",
+                macro_block_size=16,
+                ffmpeg_log_level="error",
+            )
+            writer.send(None)
+            for f in frames:
+                dot.set_data([f.rx[0]], [f.rx[1]])
+                segs = [p[:, :2] for p in f.paths]
+                lines.set_segments(segs)
+                if segs:
+                    g = np.asarray(f.path_gains_db, dtype=np.float64)
+                    lines.set_array(g)
+                    lines.set_clim(float(g.max()) - 40.0, float(g.max()) + 1e-6)
+                gain = "no path" if not np.isfinite(f.path_gain_db) else f"{f.path_gain_db:.1f} dB"
+                ax.set_title(f"{title}  t = {f.time_s:.2f} s  gain {gain}")
+                fig.canvas.draw()
+                rgba = np.asarray(fig.canvas.buffer_rgba())  # type: ignore[attr-defined]
+                writer.send(np.ascontiguousarray(rgba[:height, :width, :3]))
+            writer.close()
     finally:
         plt.close(fig)
     return path

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from scenekit.atomic import atomic_path
 from scenekit.dataset.plots import floor_plan_segments, save_heatmap_png
 from scenekit.dataset.video import TrajectoryFrame, write_trajectory_mp4
 from scenekit.rt.config import SimulationConfig
@@ -73,9 +74,6 @@ def _frames(
 
 def render_paths_png(out: Path, scene: Any, cfg: SimulationConfig, rx: Receivers) -> Path:
     """A Mitsuba render (oblique, from above) of the scene with the paths of the first receivers."""
-    import contextlib
-    import os
-    import tempfile
 
     from scenekit.rt.backend import import_sionna_rt
     from scenekit.rt.sim_compute import set_receivers, solver_kwargs
@@ -93,23 +91,15 @@ def render_paths_png(out: Path, scene: Any, cfg: SimulationConfig, rx: Receivers
     )
     dest = out / IMAGES / f"paths_{cfg.transmitters[0].name}.png"
     dest.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".tmp.png")
-    os.close(fd)
-    try:
+    with atomic_path(dest, keep_mode=False, suffix=".tmp.png") as tmp:
         scene.render_to_file(
             camera=cam,
-            filename=tmp_name,
+            filename=str(tmp),
             paths=paths,
             show_devices=True,
             resolution=(800, 600),
             num_samples=int(cfg.output.render_samples_per_pixel),
         )
-        os.chmod(tmp_name, 0o644)
-        os.replace(tmp_name, dest)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp_name)
-        raise
     return dest
 
 
