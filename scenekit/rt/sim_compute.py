@@ -58,14 +58,10 @@ def subcarriers_hz(cfg: SimulationConfig) -> npt.NDArray[np.float64]:
     return np.asarray((np.arange(n) + start) * df, dtype=np.float64)
 
 
-def solver_kwargs(cfg: SimulationConfig) -> dict[str, Any]:
-    """PathSolver keyword arguments (Python ints and bools, as Sionna requires)."""
+def interaction_kwargs(cfg: SimulationConfig) -> dict[str, Any]:
+    """Which interactions to trace, and the seed: shared by the path and radio-map solvers."""
     s = cfg.solver
     return {
-        "max_depth": int(s.max_depth),
-        "max_num_paths_per_src": int(s.max_num_paths_per_src),
-        "samples_per_src": int(s.samples_per_src),
-        "synthetic_array": True,
         "los": bool(s.los),
         "specular_reflection": bool(s.specular_reflection),
         "diffuse_reflection": bool(s.diffuse_reflection),
@@ -74,6 +70,18 @@ def solver_kwargs(cfg: SimulationConfig) -> dict[str, Any]:
         "edge_diffraction": bool(s.edge_diffraction),
         "diffraction_lit_region": bool(s.diffraction_lit_region),
         "seed": int(s.seed),
+    }
+
+
+def solver_kwargs(cfg: SimulationConfig) -> dict[str, Any]:
+    """PathSolver keyword arguments (Python ints and bools, as Sionna requires)."""
+    s = cfg.solver
+    return {
+        "max_depth": int(s.max_depth),
+        "max_num_paths_per_src": int(s.max_num_paths_per_src),
+        "samples_per_src": int(s.samples_per_src),
+        "synthetic_array": True,
+        **interaction_kwargs(cfg),
     }
 
 
@@ -403,14 +411,7 @@ def compute_radio_map(
     kwargs: dict[str, Any] = {
         "samples_per_tx": int(m.samples_per_tx),
         "max_depth": int(m.max_depth if m.max_depth is not None else s.max_depth),
-        "los": bool(s.los),
-        "specular_reflection": bool(s.specular_reflection),
-        "diffuse_reflection": bool(s.diffuse_reflection),
-        "refraction": bool(s.refraction),
-        "diffraction": bool(s.diffraction),
-        "edge_diffraction": bool(s.edge_diffraction),
-        "diffraction_lit_region": bool(s.diffraction_lit_region),
-        "seed": int(s.seed),
+        **interaction_kwargs(cfg),
     }
     solver = rt.RadioMapSolver()
     if isinstance(m, PlanarRadioMapConfig):
