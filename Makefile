@@ -38,6 +38,9 @@ check: install
 
 bench: install
 	$(BIN)/python bench/roundtrip.py
+	$(BIN)/python bench/lint.py
+	$(BIN)/python bench/simulate.py
+	$(BIN)/python bench/sensors.py
 
 clean:
 	rm -rf $(OUT) .pytest_cache .mypy_cache .ruff_cache

@@ -60,13 +60,19 @@ def _cell(value: Any) -> str:
     return str(value)
 
 
-def write_manifest(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
-    """Write ``rows`` (dicts keyed by :data:`MANIFEST_COLUMNS`) atomically as UTF-8 CSV."""
+def write_manifest(
+    path: Path, rows: Sequence[Mapping[str, Any]], extra_columns: Sequence[str] = ()
+) -> None:
+    """Write ``rows`` (dicts keyed by :data:`MANIFEST_COLUMNS`) atomically as UTF-8 CSV.
+
+    ``extra_columns`` (sensor columns, docs/sensors.md) follow the standard ones.
+    """
+    columns = (*MANIFEST_COLUMNS, *extra_columns)
     buf = io.StringIO(newline="")
     writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(MANIFEST_COLUMNS)
+    writer.writerow(columns)
     for row in rows:
-        writer.writerow([_cell(row.get(col, "")) for col in MANIFEST_COLUMNS])
+        writer.writerow([_cell(row.get(col, "")) for col in columns])
     write_text_atomic(path, buf.getvalue())
 
 
@@ -81,6 +87,7 @@ _INTS = {
     "shard_bytes",
 }
 _STRS = {"shard", "tx_name", "rx_set", "top_k_beams", "shard_sha256"}
+_SENSOR_INTS = {"sensor_row", "lidar_points"}  # sensor columns (docs/sensors.md)
 
 
 def read_manifest(path: Path) -> list[dict[str, Any]]:
@@ -90,11 +97,11 @@ def read_manifest(path: Path) -> list[dict[str, Any]]:
         for raw in csv.DictReader(fh):
             row: dict[str, Any] = {}
             for key, value in raw.items():
-                if key in _STRS:
+                if key in _STRS or key.startswith("camera_"):
                     row[key] = value
                 elif key == "los":
                     row[key] = value == "1"
-                elif key in _INTS:
+                elif key in _INTS or key in _SENSOR_INTS:
                     row[key] = int(value)
                 else:
                     row[key] = float(value)

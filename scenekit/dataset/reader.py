@@ -18,6 +18,7 @@ from scenekit.errors import SceneFormatError
 __all__ = ["Dataset", "RadioMap", "Sample", "open_run"]
 
 CHANNELS = "channels.h5"
+SENSORS = "sensors.h5"  # scenekit.rt.sensors.SENSORS_H5
 
 # shard dataset -> (sample key, how to slice it with (j = rx in shard, t = tx))
 _PER_LINK: dict[str, tuple[str, str]] = {
@@ -46,15 +47,27 @@ class Sample:
 
     ``a`` is ``[rx_ant, tx_ant, path]``, ``tau`` [s] / angles [rad] / ``doppler`` [Hz] are
     ``[path]``, ``interactions``/``objects`` ``[depth, path]``, ``cfr`` ``[rx_ant, tx_ant,
-    time, subcarrier]``; ``object_names`` resolves ``objects`` (-1: none).
+    time, subcarrier]``; ``object_names`` resolves ``objects`` (-1: none). Runs with sensors
+    add ``lidar_*``, ``voxels``, ``camera_<name>_K``/``_E`` and :meth:`image` (docs/sensors.md).
     """
 
     row: dict[str, Any]
     arrays: dict[str, npt.NDArray[Any]] = field(default_factory=dict)
     object_names: tuple[str, ...] = ()
+    run_dir: Path | None = None
 
     def __getitem__(self, key: str) -> npt.NDArray[Any]:
         return self.arrays[key]
+
+    def image(self, camera: str) -> npt.NDArray[np.uint8]:
+        """The sample's camera image as uint8 RGB [h, w, 3] (docs/sensors.md)."""
+        rel = str(self.row.get(f"camera_{camera}", ""))
+        if not rel or self.run_dir is None:
+            raise KeyError(f"no image of camera {camera!r} for this sample")
+        from PIL import Image  # matplotlib's dependency
+
+        with Image.open(self.run_dir / rel) as im:
+            return np.asarray(im.convert("RGB"), dtype=np.uint8)
 
     def bounce_objects(self, path: int) -> list[str]:
         """Names of the objects a valid path bounces on, in order."""
@@ -94,6 +107,7 @@ class Dataset:
         names = self._root["scene/object_names"][()] if "scene/object_names" in self._root else []
         self.object_names = tuple(_s(x) for x in names)
         self._shards: dict[str, Any] = {}
+        self._sensors: Any = None  # sensors.h5 (docs/sensors.md), opened on first use
         if verify:
             self.verify()
 
@@ -116,6 +130,9 @@ class Dataset:
         for h5 in self._shards.values():
             h5.close()
         self._shards.clear()
+        if self._sensors is not None:
+            self._sensors.close()
+            self._sensors = None
         self._root.close()
 
     def verify(self) -> None:
@@ -154,7 +171,33 @@ class Dataset:
                 arrays[key] = ds[:, j, t, ...]
         arrays["rx_position"] = h5["rx/position"][j]
         arrays["cfr_frequency"] = h5["cfr/frequency"][()]
-        return Sample(row=row, arrays=arrays, object_names=self.object_names)
+        if int(row.get("sensor_row", -1)) >= 0:
+            arrays.update(self._sensor_arrays(row))
+        return Sample(row=row, arrays=arrays, object_names=self.object_names, run_dir=self.run_dir)
+
+    def _sensor_arrays(self, row: dict[str, Any]) -> dict[str, npt.NDArray[Any]]:
+        """LiDAR points, voxels and camera matrices of a row's receiver (docs/sensors.md)."""
+        import h5py
+
+        if self._sensors is None:
+            self._sensors = h5py.File(self.run_dir / SENSORS, "r")
+        h5, k = self._sensors, int(row["sensor_row"])
+        out: dict[str, npt.NDArray[Any]] = {}
+        if "lidar/offsets" in h5:
+            a, b = (int(x) for x in h5["lidar/offsets"][k : k + 2])
+            for key in ("points", "range", "ring", "column", "target"):
+                out[f"lidar_{key}"] = h5[f"lidar/{key}"][a:b]
+            out["lidar_origin"] = h5["lidar/origin"][k]
+            out["lidar_target_names"] = np.array([_s(x) for x in h5["lidar/target_names"][()]])
+        if "voxels/grid" in h5:
+            out["voxels"] = h5["voxels/grid"][k]
+        for name in h5.get("cameras", ()):
+            out[f"camera_{name}_K"] = h5[f"cameras/{name}/intrinsics"][()]
+            out[f"camera_{name}_E"] = h5[f"cameras/{name}/extrinsics"][k]
+        if "obstacles/center" in h5 and len(h5["obstacles/names"]):
+            out["obstacle_center"] = h5["obstacles/center"][k]
+            out["obstacle_velocity"] = h5["obstacles/velocity"][k]
+        return out
 
     def radio_map_names(self) -> list[str]:
         """Names of the stored radio maps."""

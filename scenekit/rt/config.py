@@ -28,6 +28,7 @@ from pydantic import (
 )
 
 from scenekit.errors import ConfigError
+from scenekit.rt.sensors_config import ObstaclesConfig, SensorsConfig
 
 __all__ = [
     "AntennaArrayConfig",
@@ -356,6 +357,8 @@ class SimulationConfig(_Model):
     beams: BeamConfig = BeamConfig()
     radio_maps: list[RadioMapConfig] = Field(default_factory=list)
     output: OutputConfig = OutputConfig()
+    sensors: SensorsConfig | None = None
+    obstacles: ObstaclesConfig | None = None
 
     @model_validator(mode="after")
     def _checks(self) -> SimulationConfig:
@@ -378,6 +381,10 @@ class SimulationConfig(_Model):
             raise ValueError(f"duplicate radio map names: {', '.join(dup)}")
         if not self.receivers and not self.radio_maps:
             raise ValueError("nothing to simulate: add [[receivers]] or [[radio_maps]]")
+        if self.obstacles is not None:
+            self.obstacles.check_times(self.receivers)
+        if self.sensors is not None:
+            self.sensors.check_sets(self.receivers)
         return self
 
     def shard_size(self) -> int:
@@ -400,8 +407,16 @@ class SimulationConfig(_Model):
         return int(min(1024, max(1, self.output.memory_budget_gib * 2**30 // per_rx)))
 
     def to_json(self) -> str:
-        """The resolved config as canonical JSON (sorted keys)."""
-        return json.dumps(self.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+        """The resolved config as canonical JSON (sorted keys).
+
+        Unset ``sensors``/``obstacles`` tables are left out, so configs without them hash as
+        before (same ``config_sha256``, same shard bytes).
+        """
+        data = self.model_dump(mode="json")
+        for key in ("sensors", "obstacles"):
+            if data.get(key) is None:
+                data.pop(key, None)
+        return json.dumps(data, sort_keys=True, separators=(",", ":"))
 
     def sha256(self) -> str:
         """Hash of :meth:`to_json`."""

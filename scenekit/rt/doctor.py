@@ -211,7 +211,9 @@ def run_doctor(check_ray_tracer: bool = True, timeout_s: float = DEFAULT_TIMEOUT
     backend_error: str | None = None
     versions = _all_versions()
     if versions.get("sionna-rt") == "not installed":
-        backend_error = "sionna-rt is not installed; pip install 'scenekit[rt]' (or 'scenekit[all]')"
+        backend_error = (
+            "sionna-rt is not installed; pip install 'scenekit[rt]' (or 'scenekit[all]')"
+        )
         problems.append(backend_error)
     else:
         try:

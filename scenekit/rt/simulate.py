@@ -37,6 +37,7 @@ from scenekit.dataset.stats import Codebook, dft_codebook, file_codebook, grid_c
 from scenekit.errors import ConfigError, OutputExistsError
 from scenekit.materials.itu import load_itu_table
 from scenekit.rt.config import SimulationConfig, load_config, parse_config
+from scenekit.rt.sensors_config import obstacles_of, sensors_of
 from scenekit.rt.sim_compute import (
     RadioMapResult,
     Receivers,
@@ -436,6 +437,14 @@ def simulate(
         raise ConfigError("the receiver sets hold no points")
 
     scene_rt = load_sionna_scene(src, cfg)
+    # --- sensors/obstacles hook (docs/sensors.md): a no-op without [obstacles] ---
+    obstacles = None
+    obstacles_cfg = obstacles_of(cfg)
+    if obstacles_cfg is not None:
+        from scenekit.rt.obstacles import Obstacles
+
+        obstacles = Obstacles(scene_rt, cfg, obstacles_cfg)
+    # --- end hook ---
     _check_devices(scene_rt, cfg, rx)
     ident = _run_identity(cfg, src, len(rx))
     _prepare_run_dir(out, ident, resume, overwrite)
@@ -446,6 +455,8 @@ def simulate(
     names = object_table(scene_rt)
     codebook = _codebook(scene_rt, cfg) if len(rx) else None
     per = cfg.shard_size()
+    if obstacles is not None and obstacles.moving:  # sensors/obstacles hook: one time per shard
+        per = 1
     n_shards = (len(rx) + per - 1) // per
     computed = reused = 0
     if n_shards:
@@ -463,6 +474,8 @@ def simulate(
             if resume and _shard_ok(path, attrs):
                 reused += 1
             else:
+                if obstacles is not None and obstacles.moving:  # sensors/obstacles hook
+                    obstacles.place(float(rx.times[index[0]]))
                 fields = compute_shard(scene_rt, solver, cfg, rx, index, codebook, names)
                 with atomic_h5(path) as h5:
                     set_attrs(
@@ -517,7 +530,15 @@ def simulate(
         image_paths = write_images(out, scene_rt, cfg, rx, maps, n_shards, progress=progress)
 
     rows = _manifest_rows(out, n_shards, cfg)
-    write_manifest(out / MANIFEST, rows)
+    # --- sensors/obstacles hook (docs/sensors.md): a no-op without [sensors]/[obstacles] ---
+    extra_columns: tuple[str, ...] = ()
+    if sensors_of(cfg) is not None or obstacles is not None:
+        from scenekit.rt.sensors import capture
+
+        cap = capture(out, scene_rt, cfg, src.model, rx, obstacles, progress=progress)
+        rows, extra_columns = cap.extend_rows(rows), cap.columns
+    # --- end hook ---
+    write_manifest(out / MANIFEST, rows, extra_columns=extra_columns)
     return SimulationResult(
         run_dir=out,
         channels=channels,
