@@ -1,0 +1,167 @@
+"""``scenekit scan simulate`` and ``scenekit reconstruct``."""
+
+from __future__ import annotations
+
+import json
+import sys
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.markup import escape
+
+from scenekit.cli.options import err_console, fail, progress_bar
+from scenekit.errors import ConfigError, ScenekitError
+
+scan_app = typer.Typer(
+    name="scan",
+    help="Scan bundles: make synthetic ones with ground truth.",
+    no_args_is_help=True,
+    rich_markup_mode="markdown",
+)
+
+
+def _sim_config(path: Path | None, overrides: dict[str, Any]) -> Any:
+    from pydantic import ValidationError
+
+    from scenekit.scan.simulate import SimConfig
+
+    doc: dict[str, Any] = {}
+    if path is not None:
+        try:
+            doc = tomllib.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ConfigError("config file not found", path=path) from None
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise ConfigError(f"invalid TOML: {exc}", path=path) from None
+    doc.update({k: v for k, v in overrides.items() if v is not None})
+    try:
+        return SimConfig.model_validate(doc)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        where = ".".join(str(x) for x in err["loc"])
+        msg = "unknown key" if err["type"] == "extra_forbidden" else err["msg"]
+        raise ConfigError(f"{where}: {msg}", path=path) from None
+
+
+@scan_app.command("simulate")
+def simulate(
+    out: Annotated[Path, typer.Argument(help="Bundle folder to write.", show_default=False)],
+    rooms: Annotated[
+        int | None, typer.Option("--rooms", help="Rooms along the corridor (1-8).")
+    ] = None,
+    seed: Annotated[int | None, typer.Option("--seed", help="Seed of every random draw.")] = None,
+    scans: Annotated[
+        int | None, typer.Option("--scans", help="Stop after this many scans.")
+    ] = None,
+    scan_rate: Annotated[
+        float | None, typer.Option("--scan-rate", help="Scans per second [Hz].")
+    ] = None,
+    beams: Annotated[int | None, typer.Option("--beams", help="LiDAR rings.")] = None,
+    azimuth: Annotated[
+        int | None, typer.Option("--azimuth", help="Points per ring per turn.")
+    ] = None,
+    dtype: Annotated[
+        str | None, typer.Option("--dtype", help="float32 or float16 scan storage.")
+    ] = None,
+    config: Annotated[
+        Path | None, typer.Option("--config", help="TOML with any SimConfig field.")
+    ] = None,
+    force: Annotated[bool, typer.Option("--force", help="Replace OUT if it is a bundle.")] = False,
+) -> None:
+    """Ray-cast a multi-room building with a spinning LiDAR along a walking tour.
+
+    Writes a scan bundle (docs/bundle-format.md) with drifting odometry, a biased noisy IMU
+    and `ground_truth/` (poses, solid mesh, the named GT scene dir).
+
+    Example: `scenekit scan simulate bundles/office --rooms 3 --seed 1`
+    """
+    from scenekit.scan.simulate import simulate_bundle
+
+    try:
+        cfg = _sim_config(
+            config,
+            {
+                "rooms": rooms,
+                "seed": seed,
+                "max_scans": scans,
+                "scan_rate_hz": scan_rate,
+                "beams": beams,
+                "azimuth_steps": azimuth,
+                "dtype": dtype,
+            },
+        )
+        with progress_bar("ray-casting scans") as update:
+            summary = simulate_bundle(out, cfg, overwrite=force, progress=update)
+    except ScenekitError as exc:
+        raise fail(exc) from None
+    err_console().print(
+        f"wrote {escape(str(out))}: {int(summary['scans'])} scans, {int(summary['points'])} points, "
+        f"{summary['path_m']:.1f} m walked"
+    )
+
+
+def reconstruct(
+    bundle: Annotated[Path, typer.Argument(help="Scan bundle folder.", show_default=False)],
+    out: Annotated[
+        Path, typer.Option("-o", "--out", help="Scene dir to write.", show_default=False)
+    ],
+    config: Annotated[
+        Path | None,
+        typer.Option(
+            "--config",
+            help="TOML thresholds ([align], [clean], [structure]); unknown keys are errors.",
+        ),
+    ] = None,
+    report: Annotated[
+        bool,
+        typer.Option(
+            "--report", help="Write report.json + plan.png (metrics vs ground_truth/ when present)."
+        ),
+    ] = False,
+    json_out: Annotated[
+        bool, typer.Option("--json", help="Print the report as JSON on stdout.")
+    ] = False,
+    force: Annotated[
+        bool, typer.Option("--force", help="Replace OUT if it is a scene dir.")
+    ] = False,
+) -> None:
+    """Turn a scan bundle into a named, material-ready scene dir.
+
+    Stages: UKF pose alignment (IMU or odometry prediction, scan-to-map registration),
+    global cloud, outlier removal and downsampling, floor/ceiling/wall planes, openings by
+    visibility, clutter boxes, export with the default naming rules (every object gets a
+    material). `trajectory.csv` is written into OUT.
+
+    Example: `scenekit reconstruct samples/sim_office_bundle -o scenes/office --report`
+    """
+    from scenekit.scan.config import load_config
+    from scenekit.scan.reconstruct import reconstruct as run
+
+    console = err_console()
+    try:
+        cfg = load_config(config)
+        result = run(bundle, out, cfg, report=report, overwrite=force, progress=progress_bar)
+    except ScenekitError as exc:
+        raise fail(exc) from None
+    rep = result.report
+    console.print(
+        f"wrote {escape(str(out))}: {rep['objects']} objects, {rep['triangles']} triangles, "
+        f"{rep['points_in']} points in {rep['total_s']:.1f} s"
+    )
+    ev = rep.get("evaluation", {})
+    if "trajectory" in ev:
+        console.print(f"  ATE {ev['trajectory']['ate_rmse_m'] * 100:.2f} cm (aligned in yaw + translation)")
+    if "structure_vs_gt_scene" in ev:
+        console.print(f"  structure F-score@5cm {ev['structure_vs_gt_scene']['fscore@5cm']:.3f}")
+    if json_out:
+        from scenekit.scan.reconstruct import jsonable
+
+        sys.stdout.write(json.dumps(jsonable(rep), indent=1) + "\n")
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``scan simulate`` and ``reconstruct`` to the app."""
+    app.add_typer(scan_app, name="scan")
+    app.command("reconstruct")(reconstruct)

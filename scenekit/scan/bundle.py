@@ -1,0 +1,618 @@
+"""Scan bundles: the documented on-disk input of ``scenekit reconstruct``.
+
+A bundle is a folder (see ``docs/bundle-format.md``)::
+
+    bundle.toml          format name + version, units, sensor -> base extrinsics
+    scans.csv            index,timestamp,file            (timestamp [s])
+    scans/000000.npz     one cloud per scan in the SENSOR frame (NPZ, PLY or PCD)
+    odometry.csv         timestamp,x,y,z,qx,qy,qz,qw      (drifting base pose [s], [m])
+    imu.csv              timestamp,wx,wy,wz,ax,ay,az      (optional; [rad/s], [m/s^2])
+    ground_truth/        optional: poses.csv, mesh.ply, scene/ (a named scene dir)
+
+Every reader error is a :class:`BundleError` naming the file (and line / scan).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+import shutil
+import tempfile
+import tomllib
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from scenekit.errors import OutputExistsError, ScenekitError
+
+__all__ = [
+    "BUNDLE_FORMAT",
+    "BUNDLE_TOML",
+    "BUNDLE_VERSION",
+    "Bundle",
+    "BundleError",
+    "Extrinsics",
+    "ImuData",
+    "PoseSeries",
+    "Scan",
+    "ScanRecord",
+    "read_bundle",
+    "read_cloud",
+    "read_pose_csv",
+    "write_bundle",
+    "write_cloud",
+]
+
+F64 = npt.NDArray[np.float64]
+F32 = npt.NDArray[np.float32]
+
+BUNDLE_FORMAT = "scenekit-scan-bundle"
+BUNDLE_VERSION = 1
+BUNDLE_TOML = "bundle.toml"
+SCANS_CSV = "scans.csv"
+ODOMETRY_CSV = "odometry.csv"
+IMU_CSV = "imu.csv"
+GT_DIR = "ground_truth"
+GT_POSES = "poses.csv"
+SCAN_SUFFIXES = (".npz", ".ply", ".pcd")
+POSE_HEADER = ("timestamp", "x", "y", "z", "qx", "qy", "qz", "qw")
+IMU_HEADER = ("timestamp", "wx", "wy", "wz", "ax", "ay", "az")
+SCANS_HEADER = ("index", "timestamp", "file")
+
+
+class BundleError(ScenekitError):
+    """A scan bundle is missing a file, or a file is corrupt, empty, NaN-filled or disordered."""
+
+
+@dataclass(frozen=True)
+class Extrinsics:
+    """A rigid transform ``p_base = R p_sensor + t`` (sensor -> base)."""
+
+    translation: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rotation_xyzw: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
+
+    def matrix(self) -> F64:
+        """4x4 homogeneous matrix sensor -> base."""
+        from scipy.spatial.transform import Rotation
+
+        out = np.eye(4)
+        out[:3, :3] = Rotation.from_quat(self.rotation_xyzw).as_matrix()
+        out[:3, 3] = self.translation
+        return out
+
+
+@dataclass(frozen=True)
+class ScanRecord:
+    """One row of ``scans.csv``."""
+
+    index: int
+    timestamp: float  # [s]
+    file: str  # relative to the bundle folder (POSIX)
+
+
+@dataclass
+class Scan:
+    """One cloud in the sensor frame: ``points`` [m] (N,3), optional ``intensity`` and ``time`` [s]."""
+
+    points: F32
+    intensity: F32 | None = None
+    time: F32 | None = None
+
+
+@dataclass
+class PoseSeries:
+    """Timestamped poses: ``t`` [s] (N,), ``xyz`` [m] (N,3), ``quat_xyzw`` (N,4)."""
+
+    t: F64
+    xyz: F64
+    quat_xyzw: F64
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+    def matrices(self) -> npt.NDArray[np.float64]:
+        """(N,4,4) homogeneous base -> world matrices."""
+        from scipy.spatial.transform import Rotation
+
+        out = np.tile(np.eye(4), (len(self), 1, 1))
+        out[:, :3, :3] = Rotation.from_quat(self.quat_xyzw).as_matrix()
+        out[:, :3, 3] = self.xyz
+        return out
+
+
+@dataclass
+class ImuData:
+    """IMU samples in the IMU frame: ``gyro`` [rad/s] (N,3), ``accel`` specific force [m/s^2]."""
+
+    t: F64
+    gyro: F64
+    accel: F64
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+
+@dataclass
+class Bundle:
+    """A scan bundle in memory (scans are read lazily with :meth:`scan`)."""
+
+    root: Path
+    scans: list[ScanRecord]
+    odometry: PoseSeries
+    lidar_to_base: Extrinsics = field(default_factory=Extrinsics)
+    imu_to_base: Extrinsics = field(default_factory=Extrinsics)
+    imu: ImuData | None = None
+    ground_truth: PoseSeries | None = None
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def scan(self, i: int) -> Scan:
+        """Read scan number ``i`` (position in :attr:`scans`) and validate it."""
+        rec = self.scans[i]
+        return read_cloud(self.root / rec.file, scan_index=rec.index)
+
+    @property
+    def gt_dir(self) -> Path:
+        """The ``ground_truth/`` folder (may not exist)."""
+        return self.root / GT_DIR
+
+
+# ---------------------------------------------------------------------------- clouds
+
+
+def _check_cloud(points: npt.NDArray[Any], path: Path, scan_index: int | None) -> F32:
+    where = f" (scan {scan_index})" if scan_index is not None else ""
+    arr = np.asarray(points)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise BundleError(f"points must be an (N,3) array, got shape {arr.shape}{where}", path=path)
+    if arr.shape[0] == 0:
+        raise BundleError(
+            f"empty point cloud{where}", path=path, hint="drop the scan from scans.csv"
+        )
+    arr = arr.astype(np.float32)
+    finite = np.isfinite(arr).all(axis=1)
+    if not finite.any():
+        raise BundleError(f"every point is NaN or infinite{where}", path=path)
+    if not finite.all():
+        raise BundleError(
+            f"{int((~finite).sum())} of {arr.shape[0]} points are NaN or infinite{where}",
+            path=path,
+            hint="remove invalid returns before writing the bundle",
+        )
+    return arr
+
+
+def read_cloud(path: Path, *, scan_index: int | None = None) -> Scan:
+    """Read one sensor-frame cloud from NPZ (``points``, ``intensity``, ``time``), PLY or PCD."""
+    path = Path(path)
+    where = f" (scan {scan_index})" if scan_index is not None else ""
+    if not path.is_file():
+        raise BundleError(f"scan file not found{where}", path=path)
+    suffix = path.suffix.lower()
+    intensity: npt.NDArray[Any] | None = None
+    ptime: npt.NDArray[Any] | None = None
+    if suffix == ".npz":
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                if "points" not in data.files:
+                    raise BundleError(
+                        f"NPZ has no 'points' array{where} (has {sorted(data.files)})", path=path
+                    )
+                points = np.asarray(data["points"])
+                intensity = np.asarray(data["intensity"]) if "intensity" in data.files else None
+                ptime = np.asarray(data["time"]) if "time" in data.files else None
+        except BundleError:
+            raise
+        except Exception as exc:  # zipfile.BadZipFile, ValueError, OSError, ...
+            raise BundleError(f"corrupt NPZ{where}: {exc}", path=path) from exc
+    elif suffix in (".ply", ".pcd"):
+        from scenekit.scan.o3d import import_open3d
+
+        o3d = import_open3d()
+        if path.stat().st_size == 0:
+            raise BundleError(f"empty file{where}", path=path)
+        try:
+            cloud = o3d.t.io.read_point_cloud(str(path), remove_nan_points=False)
+        except Exception as exc:  # pragma: no cover - Open3D mostly warns instead
+            raise BundleError(f"cannot read point cloud{where}: {exc}", path=path) from exc
+        if "positions" not in cloud.point:
+            raise BundleError(f"unreadable or empty point cloud{where}", path=path)
+        points = cloud.point["positions"].numpy()
+        for key in ("intensity", "intensities", "scalar_intensity"):
+            if key in cloud.point:
+                intensity = cloud.point[key].numpy().reshape(-1)
+                break
+        for key in ("time", "t", "timestamp"):
+            if key in cloud.point:
+                ptime = cloud.point[key].numpy().reshape(-1)
+                break
+    else:
+        raise BundleError(
+            f"unsupported scan format {suffix!r}{where}", path=path, hint="use .npz, .ply or .pcd"
+        )
+    pts = _check_cloud(points, path, scan_index)
+    n = pts.shape[0]
+    extras: list[F32 | None] = []
+    for name, arr in (("intensity", intensity), ("time", ptime)):
+        if arr is None:
+            extras.append(None)
+            continue
+        arr = np.asarray(arr, dtype=np.float32).reshape(-1)
+        if arr.shape[0] != n:
+            raise BundleError(f"{name} has {arr.shape[0]} values for {n} points{where}", path=path)
+        if not np.isfinite(arr).all():
+            raise BundleError(f"{name} has NaN or infinite values{where}", path=path)
+        extras.append(arr)
+    return Scan(points=pts, intensity=extras[0], time=extras[1])
+
+
+def write_cloud(path: Path, scan: Scan, *, dtype: str = "float32") -> None:
+    """Write a cloud as NPZ (``dtype`` float32 or float16 positions) or PLY/PCD (float32)."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix == ".npz":
+        arrays: dict[str, npt.NDArray[Any]] = {"points": scan.points.astype(dtype)}
+        if scan.intensity is not None:
+            arrays["intensity"] = scan.intensity.astype(np.float16)
+        if scan.time is not None:
+            arrays["time"] = scan.time.astype(np.float32)
+        buf = io.BytesIO()
+        np.savez_compressed(buf, **arrays)  # type: ignore[arg-type]
+        path.write_bytes(buf.getvalue())
+        return
+    from scenekit.scan.o3d import import_open3d
+
+    o3d = import_open3d()
+    cloud = o3d.t.geometry.PointCloud()
+    cloud.point["positions"] = o3d.core.Tensor(scan.points.astype(np.float32))
+    if scan.intensity is not None:
+        cloud.point["intensity"] = o3d.core.Tensor(scan.intensity.astype(np.float32).reshape(-1, 1))
+    if scan.time is not None:
+        cloud.point["time"] = o3d.core.Tensor(scan.time.astype(np.float32).reshape(-1, 1))
+    if not o3d.t.io.write_point_cloud(str(path), cloud, write_ascii=False):
+        raise BundleError("cannot write point cloud", path=path)
+
+
+# ---------------------------------------------------------------------------- CSV
+
+
+def _read_csv(path: Path, header: Sequence[str]) -> tuple[list[str], list[tuple[int, list[str]]]]:
+    if not path.is_file():
+        raise BundleError("file not found", path=path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise BundleError(f"not UTF-8 text: {exc}", path=path) from exc
+    rows = [
+        (i + 1, [c.strip() for c in row])
+        for i, row in enumerate(csv.reader(io.StringIO(text)))
+        if row and not row[0].lstrip().startswith("#")
+    ]
+    if not rows:
+        raise BundleError("empty file", path=path, hint=f"expected a header {','.join(header)}")
+    got = rows[0][1]
+    missing = [h for h in header if h not in got]
+    if missing:
+        raise BundleError(
+            f"header lacks column(s) {', '.join(missing)}",
+            path=path,
+            line=rows[0][0],
+            hint=f"expected {','.join(header)}",
+        )
+    if len(rows) == 1:
+        raise BundleError("no data rows", path=path)
+    return got, rows[1:]
+
+
+def _numeric_table(path: Path, header: Sequence[str]) -> F64:
+    got, rows = _read_csv(path, header)
+    cols = [got.index(h) for h in header]
+    out = np.empty((len(rows), len(header)))
+    for r, (line, row) in enumerate(rows):
+        if len(row) < len(got):
+            raise BundleError(f"expected {len(got)} fields, got {len(row)}", path=path, line=line)
+        for c, col in enumerate(cols):
+            try:
+                value = float(row[col])
+            except ValueError:
+                raise BundleError(
+                    f"{header[c]} is not a number: {row[col]!r}", path=path, line=line
+                ) from None
+            if not math.isfinite(value):
+                raise BundleError(f"{header[c]} is {row[col]}", path=path, line=line)
+            out[r, c] = value
+    _check_increasing(out[:, 0], path, [line for line, _ in rows])
+    return out
+
+
+def _check_increasing(t: F64, path: Path, lines: Sequence[int], what: str = "timestamp") -> None:
+    bad = np.nonzero(np.diff(t) <= 0)[0]
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise BundleError(
+            f"{what} {t[i]:.9g} does not increase (previous {t[i - 1]:.9g})",
+            path=path,
+            line=lines[i],
+            hint="rows must be sorted by strictly increasing time",
+        )
+
+
+def read_pose_csv(path: Path) -> PoseSeries:
+    """Read ``timestamp,x,y,z,qx,qy,qz,qw`` rows (quaternions are normalised; zero ones rejected)."""
+    table = _numeric_table(path, POSE_HEADER)
+    quat = table[:, 4:8]
+    norm = np.linalg.norm(quat, axis=1)
+    bad = np.nonzero(norm < 1e-6)[0]
+    if bad.size:
+        raise BundleError("quaternion has zero length", path=path, line=int(bad[0]) + 2)
+    return PoseSeries(t=table[:, 0], xyz=table[:, 1:4], quat_xyzw=quat / norm[:, None])
+
+
+def read_imu_csv(path: Path) -> ImuData:
+    """Read ``timestamp,wx,wy,wz,ax,ay,az`` rows ([s], [rad/s], [m/s^2])."""
+    table = _numeric_table(path, IMU_HEADER)
+    return ImuData(t=table[:, 0], gyro=table[:, 1:4], accel=table[:, 4:7])
+
+
+def _read_scans_csv(root: Path) -> list[ScanRecord]:
+    path = root / SCANS_CSV
+    got, rows = _read_csv(path, SCANS_HEADER)
+    ci, ct, cf = (got.index(h) for h in SCANS_HEADER)
+    records: list[ScanRecord] = []
+    for line, row in rows:
+        if len(row) < len(got):
+            raise BundleError(f"expected {len(got)} fields, got {len(row)}", path=path, line=line)
+        try:
+            index = int(row[ci])
+            stamp = float(row[ct])
+        except ValueError:
+            raise BundleError(
+                f"index/timestamp not numeric: {row[ci]!r}, {row[ct]!r}", path=path, line=line
+            ) from None
+        if not math.isfinite(stamp):
+            raise BundleError(f"timestamp of scan {index} is {row[ct]}", path=path, line=line)
+        rel = Path(row[cf])
+        if rel.is_absolute() or ".." in rel.parts:
+            raise BundleError(
+                f"scan {index}: file {row[cf]!r} must be relative and inside the bundle",
+                path=path,
+                line=line,
+            )
+        if rel.suffix.lower() not in SCAN_SUFFIXES:
+            raise BundleError(
+                f"scan {index}: unsupported file type {rel.suffix!r}",
+                path=path,
+                line=line,
+                hint="use .npz, .ply or .pcd",
+            )
+        records.append(ScanRecord(index=index, timestamp=stamp, file=rel.as_posix()))
+    stamps = np.array([r.timestamp for r in records])
+    bad = np.nonzero(np.diff(stamps) <= 0)[0]
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise BundleError(
+            f"scan {records[i].index} timestamp {stamps[i]:.9g} does not increase "
+            f"(scan {records[i - 1].index} is at {stamps[i - 1]:.9g})",
+            path=path,
+            line=rows[i][0],
+            hint="scans must be listed in strictly increasing time",
+        )
+    seen: set[int] = set()
+    for (line, _), rec in zip(rows, records, strict=True):
+        if rec.index in seen:
+            raise BundleError(f"duplicate scan index {rec.index}", path=path, line=line)
+        seen.add(rec.index)
+    return records
+
+
+def _extrinsics(doc: dict[str, Any], key: str, path: Path) -> Extrinsics:
+    section = doc.get("extrinsics", {}).get(key)
+    if section is None:
+        return Extrinsics()
+    try:
+        t = tuple(float(x) for x in section.get("translation", (0.0, 0.0, 0.0)))
+        q = tuple(float(x) for x in section.get("rotation_xyzw", (0.0, 0.0, 0.0, 1.0)))
+    except (TypeError, ValueError) as exc:
+        raise BundleError(f"[extrinsics.{key}] is not numeric: {exc}", path=path) from None
+    if len(t) != 3 or len(q) != 4 or not all(map(math.isfinite, t + q)):
+        raise BundleError(
+            f"[extrinsics.{key}] needs translation = [x, y, z] and rotation_xyzw = [qx, qy, qz, qw]",
+            path=path,
+        )
+    n = math.sqrt(sum(c * c for c in q))
+    if n < 1e-6:
+        raise BundleError(f"[extrinsics.{key}] rotation_xyzw has zero length", path=path)
+    return Extrinsics(
+        translation=(t[0], t[1], t[2]), rotation_xyzw=(q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+    )
+
+
+def read_bundle(root: Path) -> Bundle:
+    """Open and validate a bundle folder (CSV files fully, clouds when read with ``scan()``)."""
+    root = Path(root)
+    if not root.is_dir():
+        raise BundleError("scan bundle folder not found", path=root)
+    toml_path = root / BUNDLE_TOML
+    if not toml_path.is_file():
+        raise BundleError(
+            f"not a scan bundle: no {BUNDLE_TOML}", path=root, hint="see docs/bundle-format.md"
+        )
+    try:
+        doc = tomllib.loads(toml_path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise BundleError(f"invalid TOML: {exc}", path=toml_path) from None
+    if doc.get("format") != BUNDLE_FORMAT:
+        raise BundleError(
+            f"format must be {BUNDLE_FORMAT!r}, got {doc.get('format')!r}", path=toml_path
+        )
+    version = doc.get("version")
+    if version != BUNDLE_VERSION:
+        raise BundleError(
+            f"unsupported bundle version {version!r}",
+            path=toml_path,
+            hint=f"this scenekit reads version {BUNDLE_VERSION}",
+        )
+    units = doc.get("units", "m")
+    if units != "m":
+        raise BundleError(f"units must be 'm', got {units!r}", path=toml_path)
+    scans = _read_scans_csv(root)
+    odometry = read_pose_csv(root / ODOMETRY_CSV)
+    imu = read_imu_csv(root / IMU_CSV) if (root / IMU_CSV).is_file() else None
+    gt_poses = root / GT_DIR / GT_POSES
+    gt = read_pose_csv(gt_poses) if gt_poses.is_file() else None
+    if gt is not None and len(gt) != len(scans):
+        raise BundleError(f"{len(gt)} ground-truth poses for {len(scans)} scans", path=gt_poses)
+    first, last = scans[0].timestamp, scans[-1].timestamp
+    for name, series_t in (("odometry", odometry.t), ("imu", None if imu is None else imu.t)):
+        if series_t is None:
+            continue
+        if series_t[0] > first + 1e-6 or series_t[-1] < last - 1e-6:
+            raise BundleError(
+                f"{name} covers {series_t[0]:.6g}..{series_t[-1]:.6g} s but scans span "
+                f"{first:.6g}..{last:.6g} s",
+                path=root / (ODOMETRY_CSV if name == "odometry" else IMU_CSV),
+                hint="every scan needs odometry/IMU samples around its time",
+            )
+    return Bundle(
+        root=root,
+        scans=scans,
+        odometry=odometry,
+        lidar_to_base=_extrinsics(doc, "lidar", toml_path),
+        imu_to_base=_extrinsics(doc, "imu", toml_path),
+        imu=imu,
+        ground_truth=gt,
+        meta=doc,
+    )
+
+
+# ---------------------------------------------------------------------------- writer
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.9g}"
+
+
+def pose_csv_text(series: PoseSeries) -> str:
+    """``odometry.csv`` / ``poses.csv`` text."""
+    lines = [",".join(POSE_HEADER)]
+    for t, p, q in zip(series.t, series.xyz, series.quat_xyzw, strict=True):
+        lines.append(",".join(_fmt(float(v)) for v in (t, *p, *q)))
+    return "\n".join(lines) + "\n"
+
+
+def imu_csv_text(imu: ImuData) -> str:
+    """``imu.csv`` text."""
+    lines = [",".join(IMU_HEADER)]
+    for t, w, a in zip(imu.t, imu.gyro, imu.accel, strict=True):
+        lines.append(",".join(_fmt(float(v)) for v in (t, *w, *a)))
+    return "\n".join(lines) + "\n"
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int | float):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def bundle_toml_text(
+    lidar_to_base: Extrinsics,
+    imu_to_base: Extrinsics,
+    sensor: dict[str, Any] | None = None,
+    generator: str = "",
+) -> str:
+    """The ``bundle.toml`` text."""
+    out = [
+        f"format = {_toml_value(BUNDLE_FORMAT)}",
+        f"version = {BUNDLE_VERSION}",
+        'units = "m"',
+        f"generator = {_toml_value(generator)}",
+        "",
+    ]
+    if sensor:
+        out.append("[sensor]")
+        out += [f"{k} = {_toml_value(v)}" for k, v in sensor.items()]
+        out.append("")
+    for key, ext in (("lidar", lidar_to_base), ("imu", imu_to_base)):
+        out.append(f"[extrinsics.{key}]")
+        out.append(f"translation = {_toml_value(list(ext.translation))}")
+        out.append(f"rotation_xyzw = {_toml_value(list(ext.rotation_xyzw))}")
+        out.append("")
+    return "\n".join(out)
+
+
+def write_bundle(
+    out: Path,
+    scans: Sequence[tuple[float, Scan]],
+    odometry: PoseSeries,
+    *,
+    imu: ImuData | None = None,
+    lidar_to_base: Extrinsics | None = None,
+    imu_to_base: Extrinsics | None = None,
+    ground_truth: PoseSeries | None = None,
+    sensor: dict[str, Any] | None = None,
+    scan_format: str = "npz",
+    dtype: str = "float32",
+    extra: Callable[[Path], None] | None = None,
+    overwrite: bool = False,
+    generator: str = "",
+) -> None:
+    """Write a bundle into ``out`` as a whole (staged folder, then one rename).
+
+    ``scans`` are (timestamp [s], cloud in the sensor frame). ``extra(stage)`` may add
+    files (e.g. ``ground_truth/mesh.ply``) to the staged folder before it is published.
+    """
+    out = Path(out)
+    if out.exists() and any(out.iterdir()):
+        if not (out / BUNDLE_TOML).is_file():
+            raise OutputExistsError(f"{out} is a non-empty folder that is not a scan bundle")
+        if not overwrite:
+            raise OutputExistsError(f"{out} already exists", hint="pass --force to replace it")
+    if scan_format not in ("npz", "ply", "pcd"):
+        raise BundleError(f"unsupported scan format {scan_format!r}", hint="npz, ply or pcd")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.staging-"))
+    try:
+        (stage / "scans").mkdir()
+        rows = [",".join(SCANS_HEADER)]
+        for i, (stamp, scan) in enumerate(scans):
+            rel = f"scans/{i:06d}.{scan_format}"
+            write_cloud(stage / rel, scan, dtype=dtype)
+            rows.append(f"{i},{_fmt(stamp)},{rel}")
+        (stage / SCANS_CSV).write_text("\n".join(rows) + "\n", encoding="utf-8")
+        (stage / ODOMETRY_CSV).write_text(pose_csv_text(odometry), encoding="utf-8")
+        if imu is not None:
+            (stage / IMU_CSV).write_text(imu_csv_text(imu), encoding="utf-8")
+        if ground_truth is not None:
+            (stage / GT_DIR).mkdir(exist_ok=True)
+            (stage / GT_DIR / GT_POSES).write_text(pose_csv_text(ground_truth), encoding="utf-8")
+        (stage / BUNDLE_TOML).write_text(
+            bundle_toml_text(
+                lidar_to_base or Extrinsics(), imu_to_base or Extrinsics(), sensor, generator
+            ),
+            encoding="utf-8",
+        )
+        if extra is not None:
+            extra(stage)
+        os.sync()
+        os.chmod(stage, 0o755)
+        old: Path | None = None
+        if out.exists():
+            old = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.old-"))
+            os.replace(out, old / "x")
+        os.replace(stage, out)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise

@@ -1,0 +1,146 @@
+"""The ``scenekit reconstruct`` configuration: every threshold, unknown keys rejected."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from scenekit.errors import ConfigError
+
+__all__ = [
+    "AlignConfig",
+    "CleanConfig",
+    "ReconstructConfig",
+    "StructureConfig",
+    "load_config",
+]
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class AlignConfig(_Section):
+    """Pose estimation: UKF + scan-to-map registration."""
+
+    prediction: Literal["auto", "imu", "imu_odometry", "odometry"] = Field(
+        "auto",
+        description="auto: imu_odometry (gyro rotation + odometry translation) when imu.csv exists, else odometry",
+    )
+    method: Literal["gicp", "point_to_plane"] = "gicp"
+    scan_voxel_m: float = Field(0.08, gt=0, description="scan downsampling for registration [m]")
+    map_voxel_m: float = Field(0.08, gt=0, description="map downsampling [m]")
+    map_radius_m: float = Field(20.0, gt=0, description="map crop around the prediction [m]")
+    corr_factors: tuple[float, ...] = Field(
+        (4.0, 1.5), min_length=1, description="ICP stages: max correspondence / scan voxel"
+    )
+    backface_culling: bool = Field(
+        True, description="register only against map surfaces facing the sensor"
+    )
+    min_fitness: float = Field(0.3, ge=0, le=1, description="below: skip the update")
+    max_iterations: int = Field(30, ge=1)
+    meas_sigma_pos_m: float = Field(0.01, gt=0, description="registration 1-sigma [m]")
+    meas_sigma_rot_deg: float = Field(0.2, gt=0, description="registration 1-sigma [deg]")
+    max_range_m: float = Field(25.0, gt=0, description="ignore returns beyond [m]")
+    min_range_m: float = Field(0.3, ge=0, description="ignore returns closer than [m] (robot body)")
+    deskew: bool = Field(
+        True, description="undo motion during a sweep when scans have per-point time"
+    )
+    static_s: float = Field(
+        0.8, ge=0, description="stationary time before the first scan for levelling [s]"
+    )
+
+
+class CleanConfig(_Section):
+    """Outlier removal and downsampling of the global cloud."""
+
+    voxel_m: float = Field(0.03, gt=0, description="output voxel [m]")
+    sor_neighbours: int = Field(12, ge=2)
+    sor_std_ratio: float = Field(2.5, gt=0)
+
+
+class StructureConfig(_Section):
+    """Planes, walls, openings, clutter."""
+
+    seed: int = 0
+    level_to_floor: bool = Field(True, description="rotate the map so the floor plane is level")
+    level_max_deg: float = Field(3.0, gt=0, description="largest floor tilt corrected [deg]")
+    plane_voxel_m: float = Field(0.05, gt=0, description="cloud voxel for plane fitting [m]")
+    ransac_distance_m: float = Field(0.04, gt=0)
+    ransac_iterations: int = Field(400, ge=10)
+    min_plane_points: int = Field(150, ge=10)
+    max_planes: int = Field(60, ge=1)
+    normal_tol_deg: float = Field(
+        30.0, gt=0, le=90, description="plane inliers' normals within [deg]"
+    )
+    min_top_coverage: float = Field(
+        0.5, ge=0, le=1, description="share of a wall's length seen within 0.5 m of the ceiling"
+    )
+    vertical_tol_deg: float = Field(
+        10.0, gt=0, description="wall normals within this of horizontal"
+    )
+    manhattan_tol_deg: float = Field(
+        6.0, gt=0, description="snap walls this close to the dominant axes"
+    )
+    manhattan_min_share: float = Field(
+        0.7, ge=0, le=1, description="share of wall area needed to snap"
+    )
+    min_wall_length_m: float = Field(0.4, gt=0)
+    min_wall_height_m: float = Field(0.8, gt=0)
+    wall_gap_m: float = Field(
+        0.5, gt=0, description="split a plane where its points leave a gap [m]"
+    )
+    max_wall_thickness_m: float = Field(0.35, gt=0)
+    default_wall_thickness_m: float = Field(0.2, gt=0, description="when only one face is seen [m]")
+    corner_snap_m: float = Field(
+        1.0,
+        gt=0,
+        description="extend a wall end to a perpendicular wall this close [m] (occluded corners)",
+    )
+    merge_offset_m: float = Field(0.06, gt=0, description="merge parallel planes closer than [m]")
+    grid_m: float = Field(0.1, gt=0, description="opening grid cell [m]")
+    opening_min_width_m: float = Field(0.5, gt=0)
+    opening_min_height_m: float = Field(0.4, gt=0)
+    opening_min_through: float = Field(
+        0.5, gt=0, le=1, description="share of rays crossing a cell that pass it"
+    )
+    door_min_height_m: float = Field(1.7, gt=0)
+    door_max_sill_m: float = Field(0.15, ge=0)
+    doors_closed: bool = Field(True, description="emit door_### quads filling doorways")
+    clutter_eps_m: float = Field(0.12, gt=0, description="DBSCAN radius [m]")
+    clutter_min_points: int = Field(40, ge=3)
+    clutter_min_height_m: float = Field(0.25, gt=0)
+    clutter_margin_m: float = Field(0.08, ge=0, description="keep clutter this far from planes [m]")
+
+
+class ReconstructConfig(_Section):
+    """All stages."""
+
+    align: AlignConfig = AlignConfig()
+    clean: CleanConfig = CleanConfig()
+    structure: StructureConfig = StructureConfig()
+    frequency_hz: float = Field(3.5e9, gt=0, description="material choice frequency [Hz]")
+    triangle_budget: int = Field(5000, ge=12)
+
+
+def load_config(path: Path | None) -> ReconstructConfig:
+    """Read a TOML config (sections ``[align]``, ``[clean]``, ``[structure]``); None -> defaults."""
+    if path is None:
+        return ReconstructConfig()
+    path = Path(path)
+    try:
+        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError("config file not found", path=path) from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"invalid TOML: {exc}", path=path) from None
+    try:
+        return ReconstructConfig.model_validate(doc)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        where = ".".join(str(x) for x in err["loc"])
+        msg = "unknown key" if err["type"] == "extra_forbidden" else err["msg"]
+        raise ConfigError(f"{where}: {msg}", path=path) from None

@@ -1,0 +1,447 @@
+"""The ``scenekit reconstruct`` pipeline: bundle -> poses -> global cloud -> structure -> scene dir."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Iterator
+from contextlib import AbstractContextManager, contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from scenekit.scan.align import Alignment, GlobalCloud, align_bundle, map_points
+from scenekit.scan.bundle import Bundle, read_bundle
+from scenekit.scan.config import CleanConfig, ReconstructConfig, StructureConfig
+from scenekit.scan.geometry import F64, I64, transform_points
+from scenekit.scan.structure import Structure, extract_structure
+
+__all__ = ["ReconstructResult", "clean_cloud", "reconstruct", "voxel_average"]
+
+ProgressFactory = Callable[[str], AbstractContextManager[Callable[[int, int], None]]]
+
+
+@contextmanager
+def _no_progress(_: str) -> Iterator[Callable[[int, int], None]]:
+    yield lambda done, total: None
+
+
+@dataclass
+class ReconstructResult:
+    """What ``reconstruct`` made: the structure, poses, cloud, timings and (optional) report."""
+
+    structure: Structure
+    alignment: Alignment
+    cloud: F64
+    timings_s: dict[str, float] = field(default_factory=dict)
+    report: dict[str, Any] = field(default_factory=dict)
+
+
+def voxel_average(points: F64, voxel: float, extra: F64 | None = None) -> tuple[F64, F64 | None]:
+    """Average ``points`` (and per-point ``extra`` rows) per voxel [m]; deterministic order."""
+    keys = np.floor(points / voxel).astype(np.int64)
+    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.reshape(-1)
+    m = len(counts)
+
+    def _avg(a: F64) -> F64:
+        out = np.zeros((m, a.shape[1]))
+        for j in range(a.shape[1]):
+            out[:, j] = np.bincount(inverse, weights=a[:, j], minlength=m)
+        result: F64 = out / counts[:, None]
+        return result
+
+    return _avg(points), None if extra is None else _avg(extra)
+
+
+def floor_levelling(points: F64, cfg: StructureConfig) -> F64 | None:
+    """The small rotation (4x4, about the cloud centre) making the floor plane exactly level.
+
+    Static gravity levelling is off by (horizontal accelerometer bias) / g, a few tenths of a
+    degree; the floor of a building is level to far better than that. None when no floor
+    plane within ``cfg.level_max_deg`` of horizontal is found in the lower half of the cloud.
+    """
+    from scenekit.scan.o3d import import_open3d
+
+    o3d = import_open3d()
+    low = points[points[:, 2] < np.median(points[:, 2])]
+    if len(low) < 100:
+        return None
+    o3d.utility.random.seed(cfg.seed)
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(low))
+    model, inliers = cloud.segment_plane(
+        distance_threshold=cfg.ransac_distance_m, ransac_n=3, num_iterations=cfg.ransac_iterations
+    )
+    n = np.asarray(model[:3], dtype=np.float64)
+    n = n / np.linalg.norm(n)
+    if n[2] < 0:
+        n = -n
+    # refine by least squares on the inliers
+    sel = low[np.asarray(inliers, dtype=np.int64)]
+    centred = sel - sel.mean(axis=0)
+    n_ls = np.linalg.svd(centred, full_matrices=False)[2][2]
+    n = n_ls if n_ls[2] > 0 else -n_ls
+    angle = float(np.arccos(np.clip(n[2], -1.0, 1.0)))
+    if angle > np.radians(cfg.level_max_deg) or angle < 1e-9:
+        return None
+    axis = np.cross(n, [0.0, 0.0, 1.0])
+    axis = axis / np.linalg.norm(axis)
+    from scenekit.scan.geometry import exp_so3
+
+    out = np.eye(4)
+    out[:3, :3] = exp_so3(axis * angle)
+    centre = points.mean(axis=0)
+    out[:3, 3] = centre - out[:3, :3] @ centre
+    return out
+
+
+def clean_cloud(cloud: GlobalCloud, cfg: CleanConfig) -> tuple[F64, F64]:
+    """Voxel-average, then statistical outlier removal; returns (points, view origins) [m]."""
+    from scenekit.scan.o3d import import_open3d
+
+    o3d = import_open3d()
+    origins = cloud.origins[cloud.scan_id]
+    pts, org = voxel_average(cloud.points, cfg.voxel_m, origins)
+    assert org is not None
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+    _, keep = pcd.remove_statistical_outlier(
+        nb_neighbors=cfg.sor_neighbours, std_ratio=cfg.sor_std_ratio
+    )
+    idx = np.asarray(keep, dtype=np.int64)
+    return pts[idx], org[idx]
+
+
+def _load_gt_objects(folder: Path) -> dict[str, tuple[str, F64, I64]]:
+    from scenekit.scene.mesh_io import read_mesh
+    from scenekit.scene.scenedir import read_scene_dir
+
+    scene = read_scene_dir(folder)
+    out: dict[str, tuple[str, F64, I64]] = {}
+    for obj in scene.objects:
+        v, f = read_mesh(folder / obj.mesh)
+        out[obj.name] = (obj.category or "other", v.astype(np.float64), f)
+    return out
+
+
+def evaluate(
+    bundle: Bundle,
+    result: ReconstructResult,
+    out_png: Path | None,
+    *,
+    seed: int = 0,
+) -> dict[str, Any]:
+    """Metrics vs ``ground_truth/`` (when present) and the plan PNG."""
+    from scenekit.scan.evaluate import (
+        ate_rmse,
+        class_areas,
+        cloud_metrics,
+        plot_plan,
+        rpe,
+        sample_objects,
+    )
+    from scenekit.scene.mesh_io import read_mesh
+
+    rep: dict[str, Any] = {}
+    est = result.alignment.poses
+    objs = result.structure.objects
+    align_t = np.eye(4)
+    gt_objs: dict[str, tuple[str, F64, I64]] | None = None
+    gt_traj: F64 | None = None
+    if bundle.ground_truth is not None:
+        gt = bundle.ground_truth.matrices()
+        ate, align_t = ate_rmse(est[:, :3, 3], gt[:, :3, 3])
+        odo = np.stack([_odo_pose(bundle, float(t)) for t in result.alignment.t])
+        ate_odo, _ = ate_rmse(odo[:, :3, 3], gt[:, :3, 3])
+        rpe_t, rpe_r = rpe(est, gt)
+        ate6, _ = ate_rmse(est[:, :3, 3], gt[:, :3, 3], dof=6)
+        rep["trajectory"] = {
+            "ate_rmse_m": ate,
+            "alignment": "4-DoF (yaw + translation; roll/pitch are levelled by gravity)",
+            "ate_rmse_umeyama_6dof_m": ate6,
+            "ate_rmse_odometry_m": ate_odo,
+            "rpe_trans_m": rpe_t,
+            "rpe_rot_deg": rpe_r,
+            "scans": len(est),
+        }
+        gt_traj = gt[:, :3, 3]
+    gt_scene = bundle.gt_dir / "scene"
+    aligned = {k: (c, transform_points(align_t, v), f) for k, (c, v, f) in objs.items()}
+    if (gt_scene / "scene.json").is_file():
+        gt_objs = _load_gt_objects(gt_scene)
+        structure = {"wall", "floor", "ceiling", "window", "door"}
+        pred = sample_objects(aligned, structure, 0.02, seed)
+        ref = sample_objects(gt_objs, structure, 0.02, seed)
+        if len(pred) and len(ref):
+            rep["structure_vs_gt_scene"] = cloud_metrics(pred, ref)
+        a_pred, a_gt = class_areas(aligned), class_areas(gt_objs)
+        rep["class_area_m2"] = {
+            c: {"reconstructed": a_pred.get(c, 0.0), "ground_truth": a_gt.get(c, 0.0)}
+            for c in sorted(set(a_pred) | set(a_gt))
+        }
+        counts: dict[str, dict[str, int]] = {}
+        for src, d in (("reconstructed", aligned), ("ground_truth", gt_objs)):
+            for c, _, _ in d.values():
+                counts.setdefault(c, {"reconstructed": 0, "ground_truth": 0})[src] += 1
+        rep["object_counts"] = counts
+    gt_mesh = bundle.gt_dir / "mesh.ply"
+    if gt_mesh.is_file() and gt_objs:
+        from scipy.spatial import cKDTree
+
+        from scenekit.scan.geometry import sample_mesh
+
+        v, f = read_mesh(gt_mesh)
+        v64 = v.astype(np.float64)
+        # the building only (its objects' box + 0.3 m), not the outdoor ground
+        allv = np.concatenate([ov for _, ov, _ in gt_objs.values()])
+        lo, hi = allv.min(axis=0) - 0.3, allv.max(axis=0) + 0.3
+        centre = v64[f].mean(axis=1)
+        inside = np.all((centre > lo) & (centre < hi), axis=1)
+        ref = sample_mesh(v64, f[inside], 0.03, seed)
+        ref = ref[np.all((ref > lo) & (ref < hi), axis=1)]
+        cloud = transform_points(align_t, result.cloud)
+        cloud = cloud[np.all((cloud > lo) & (cloud < hi), axis=1)]
+        # only the GT surface the scans could see: GT points within 15 cm of the cloud
+        d = cKDTree(cloud).query(ref, workers=-1)[0]
+        seen = ref[d < 0.15]
+        if len(seen) and len(cloud):
+            rep["cloud_vs_gt_mesh"] = cloud_metrics(cloud, seen)
+    building = bundle.gt_dir / "building.json"
+    if building.is_file():
+        rep["openings"] = opening_metrics(
+            json.loads(building.read_text(encoding="utf-8")), result.structure, align_t
+        )
+    if out_png is not None:
+        plot_plan(
+            out_png,
+            aligned,
+            transform_points(align_t, est[:, :3, 3]),
+            cloud=transform_points(align_t, result.cloud),
+            gt_objects=gt_objs,
+            gt_trajectory=gt_traj,
+        )
+        rep["plan_png"] = str(out_png)
+    return rep
+
+
+def opening_metrics(
+    building: dict[str, Any], structure: Structure, align_t: F64, tol_m: float = 0.1
+) -> dict[str, Any]:
+    """Match found openings to ground-truth ones (same kind, corners within ``tol_m`` [m]).
+
+    Returns precision, recall and the worst corner error [m] of the matched openings.
+    """
+    gt: list[tuple[str, F64]] = []
+    for w in building["walls"]:
+        o = np.array([*w["origin"], 0.0])
+        d = np.array([*w["direction"], 0.0])
+        for op in w["openings"]:
+            a = o + op["u0"] * d + np.array([0, 0, op["z0"]])
+            b = o + op["u1"] * d + np.array([0, 0, op["z1"]])
+            gt.append((op["kind"], np.stack([a, b])))
+    found: list[tuple[str, F64]] = []
+    for wall in structure.walls:
+        for kind, r in wall.openings:
+            a = wall.origin + r.u0 * wall.direction + np.array([0, 0, r.z0])
+            b = wall.origin + r.u1 * wall.direction + np.array([0, 0, r.z1])
+            found.append((kind, transform_points(align_t, np.stack([a, b]))))
+
+    def err(x: F64, y: F64) -> float:
+        return float(np.abs(np.sort(x, axis=0) - np.sort(y, axis=0)).max())
+
+    used: set[int] = set()
+    errors: list[float] = []
+    for kind, g in gt:
+        best = None
+        for j, (fk, f) in enumerate(found):
+            if j in used or fk != kind:
+                continue
+            e = err(f, g)
+            if e <= tol_m and (best is None or e < best[0]):
+                best = (e, j)
+        if best is not None:
+            used.add(best[1])
+            errors.append(best[0])
+    tp = len(used)
+    return {
+        "ground_truth": len(gt),
+        "found": len(found),
+        "matched": tp,
+        "precision": tp / len(found) if found else 1.0,
+        "recall": tp / len(gt) if gt else 1.0,
+        "max_extent_error_m": max(errors) if errors else None,
+        "tolerance_m": tol_m,
+    }
+
+
+def _odo_pose(bundle: Bundle, t: float) -> F64:
+    from scenekit.scan.align import interpolate_pose
+
+    return interpolate_pose(bundle.odometry, t)
+
+
+def reconstruct(
+    bundle_path: Path,
+    out: Path,
+    cfg: ReconstructConfig | None = None,
+    *,
+    report: bool = False,
+    overwrite: bool = False,
+    progress: ProgressFactory | None = None,
+) -> ReconstructResult:
+    """Run every stage and write the scene dir ``out`` (+ ``trajectory.csv``, report files).
+
+    ``trajectory.csv`` and, with ``report``, ``report.json`` and ``plan.png`` are written
+    into ``out`` next to ``scene.xml`` after the scene dir itself is in place.
+    """
+    from scenekit.atomic import write_text_atomic
+    from scenekit.errors import OutputExistsError
+    from scenekit.scan.export import write_named_scene
+
+    cfg = cfg or ReconstructConfig()
+    prog = progress or _no_progress
+    out = Path(out)
+    if out.exists() and any(out.iterdir()) and not overwrite:
+        raise OutputExistsError(f"{out} already exists", hint="pass --force to replace it")
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    bundle = read_bundle(Path(bundle_path))
+    with prog("read scans") as upd:
+        scans = []
+        for k in range(len(bundle.scans)):
+            scans.append(bundle.scan(k))
+            upd(k + 1, len(bundle.scans))
+    timings["read"] = time.perf_counter() - t0
+    t = time.perf_counter()
+    with prog("align (UKF + scan-to-map)") as upd:
+        alignment = align_bundle(bundle, cfg.align, scans=scans, progress=upd)
+    timings["align"] = time.perf_counter() - t
+    t = time.perf_counter()
+    with prog("map + clean") as upd:
+        gcloud = map_points(bundle, alignment, cfg.align, scans)
+        upd(1, 2)
+        pts, origins = clean_cloud(gcloud, cfg.clean)
+        upd(2, 2)
+        if cfg.structure.level_to_floor:
+            lev = floor_levelling(pts, cfg.structure)
+            if lev is not None:
+                alignment.poses = lev @ alignment.poses
+                pts = transform_points(lev, pts)
+                origins = transform_points(lev, origins)
+                gcloud.points = transform_points(lev, gcloud.points)
+                gcloud.origins = transform_points(lev, gcloud.origins)
+    timings["map_clean"] = time.perf_counter() - t
+    t = time.perf_counter()
+    with prog("structure") as upd:
+        rng = np.random.default_rng(cfg.structure.seed)
+        n_rays = min(len(gcloud.points), 400_000)
+        sel = np.sort(rng.choice(len(gcloud.points), size=n_rays, replace=False))
+        plane_pts, plane_org = voxel_average(pts, cfg.structure.plane_voxel_m, origins)
+        assert plane_org is not None
+        structure = extract_structure(
+            plane_pts,
+            cfg.structure,
+            view_origins=plane_org,
+            ray_origins=gcloud.origins[gcloud.scan_id[sel]],
+            ray_points=gcloud.points[sel],
+        )
+        upd(1, 1)
+    timings["structure"] = time.perf_counter() - t
+    t = time.perf_counter()
+    objects = _fit_budget(structure.objects, cfg.triangle_budget)
+    structure.objects = objects
+    with prog("export scene dir") as upd:
+        done = [0]
+
+        def step() -> None:
+            done[0] += 1
+            upd(done[0], len(objects))
+
+        thickness = {
+            name: (
+                w.thickness,
+                "measured from both faces"
+                if w.both_faces
+                else "(structure.default_wall_thickness_m: one face seen)",
+            )
+            for name, w in structure.wall_names.items()
+            if name in objects
+        }
+        write_named_scene(
+            objects,
+            out,
+            thickness_m=thickness,
+            frequency_hz=cfg.frequency_hz,
+            overwrite=overwrite,
+            source=str(bundle_path),
+            progress=step,
+        )
+        alignment.write_csv(out / "trajectory.csv")
+    timings["export"] = time.perf_counter() - t
+    result = ReconstructResult(
+        structure=structure, alignment=alignment, cloud=pts, timings_s=timings
+    )
+    n_in = int(sum(len(s.points) for s in scans))
+    triangles = int(sum(len(f) for _, _, f in objects.values()))
+    total = sum(timings.values())
+    result.report = {
+        "points_in": n_in,
+        "points_mapped": len(gcloud.points),
+        "points_clean": len(pts),
+        "triangles": triangles,
+        "objects": len(objects),
+        "timings_s": timings,
+        "total_s": total,
+        "points_per_s": n_in / total if total > 0 else 0.0,
+        "registration_s": alignment.seconds_in_registration,
+        "prediction": alignment.prediction,
+        "registration_skipped": alignment.updated.count(False),
+        "manhattan": structure.manhattan,
+        "walls": [
+            {"length_m": w.length(), "thickness_m": w.thickness, "both_faces": w.both_faces}
+            for w in structure.walls
+        ],
+    }
+    if report:
+        t = time.perf_counter()
+        with prog("evaluate") as upd:
+            result.report["evaluation"] = evaluate(bundle, result, out / "plan.png")
+            upd(1, 1)
+        timings["evaluate"] = time.perf_counter() - t
+        write_text_atomic(out / "report.json", json.dumps(jsonable(result.report), indent=1) + "\n")
+    return result
+
+
+def _fit_budget(
+    objects: dict[str, tuple[str, F64, I64]], budget: int
+) -> dict[str, tuple[str, F64, I64]]:
+    """Planar primitives are already minimal; over budget, drop the smallest furniture boxes."""
+    total = sum(len(f) for _, _, f in objects.values())
+    if total <= budget:
+        return objects
+    from scenekit.scan.geometry import mesh_area
+
+    furniture = sorted(
+        (k for k, (c, _, _) in objects.items() if c == "furniture"),
+        key=lambda k: mesh_area(objects[k][1], objects[k][2]),
+    )
+    kept = dict(objects)
+    for k in furniture:
+        if total <= budget:
+            break
+        total -= len(kept.pop(k)[2])
+    return kept
+
+
+def jsonable(x: Any) -> Any:
+    """Plain JSON types (numpy scalars to Python, floats rounded to 6 digits)."""
+    if isinstance(x, dict):
+        return {str(k): jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [jsonable(v) for v in x]
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, float):
+        return round(x, 6)
+    return x

@@ -1,0 +1,602 @@
+"""Structure from a registered cloud: floor, ceiling, walls (thin quads), openings, clutter boxes.
+
+Steps (thresholds in :class:`~scenekit.scan.config.StructureConfig`):
+
+1. iterative RANSAC planes (Open3D ``segment_plane``, seeded) on a voxel cloud;
+2. horizontal planes -> floor (lowest) and ceiling (highest); vertical planes -> wall faces,
+   snapped to the dominant (Manhattan) axes when most wall area agrees, kept as they are
+   otherwise; faces split where their points leave a gap;
+3. faces with opposite normals a plausible wall thickness apart are one wall (centre plane,
+   measured thickness); a face seen from one side only is a wall whose centre lies half the
+   default thickness behind it; wall ends are snapped to the walls they meet;
+4. openings by visibility: a wall cell is open when most rays that cross the wall plane there
+   end well beyond the wall (seen *through*); cells no ray crosses stay wall (occlusion never
+   makes an opening); open regions touching the floor and tall enough are doors, others windows;
+5. the rest (off every plane, above the floor, below the ceiling) clustered by DBSCAN into
+   ``furniture`` boxes aligned with the walls.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from scenekit.scan.config import StructureConfig
+from scenekit.scan.geometry import (
+    F64,
+    I64,
+    Rect,
+    box_mesh,
+    merge_meshes,
+    quad_mesh,
+    wall_quad,
+    wall_rectangles,
+)
+
+__all__ = ["Structure", "WallModel", "extract_structure"]
+
+
+@dataclass
+class _Face:
+    normal: F64  # unit, horizontal, towards the sensor
+    offset: float  # n . p = offset on the plane
+    u0: float
+    u1: float
+    z0: float
+    z1: float
+    count: int
+    points: F64
+
+
+@dataclass
+class WallModel:
+    """A reconstructed wall: centre plane ``normal . p = offset``, extent along ``direction``."""
+
+    normal: F64
+    offset: float
+    u0: float
+    u1: float
+    thickness: float
+    both_faces: bool
+    openings: list[tuple[str, Rect]] = field(default_factory=list)
+
+    @property
+    def direction(self) -> F64:
+        """Unit vector along the wall (normal turned by +90 deg)."""
+        return np.array([-self.normal[1], self.normal[0], 0.0])
+
+    @property
+    def origin(self) -> F64:
+        """The centre-plane point at u = 0, z = 0."""
+        result: F64 = self.normal * self.offset
+        return result
+
+    def length(self) -> float:
+        """Length [m]."""
+        return self.u1 - self.u0
+
+
+@dataclass
+class Structure:
+    """The result: named objects and what was found."""
+
+    objects: dict[str, tuple[str, F64, I64]]
+    walls: list[WallModel]
+    wall_names: dict[str, WallModel]
+    floor_z: float
+    ceiling_z: float
+    manhattan: bool
+    yaw_deg: float
+    planes: int
+    clutter_points: int
+
+
+def _horizontal(v: F64) -> F64:
+    w = np.array([v[0], v[1], 0.0])
+    n = np.linalg.norm(w)
+    result: F64 = w / n if n > 0 else w
+    return result
+
+
+def _ransac_planes(
+    points: F64, cfg: StructureConfig
+) -> list[tuple[F64, float, npt.NDArray[np.int64]]]:
+    """Planes (unit normal, offset [m], inlier indices) found one after another, largest first."""
+    from scenekit.scan.o3d import import_open3d
+
+    o3d = import_open3d()
+    o3d.utility.random.seed(cfg.seed)
+    full = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    full.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(16))
+    normals = np.asarray(full.normals)
+    cos_ok = np.cos(np.radians(cfg.normal_tol_deg))
+    remaining = np.arange(len(points))
+    out: list[tuple[F64, float, npt.NDArray[np.int64]]] = []
+    failures = 0
+    while len(remaining) >= cfg.min_plane_points and len(out) < cfg.max_planes and failures < 5:
+        cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points[remaining]))
+        model, inliers = cloud.segment_plane(
+            distance_threshold=cfg.ransac_distance_m,
+            ransac_n=3,
+            num_iterations=cfg.ransac_iterations,
+        )
+        inl = np.asarray(inliers, dtype=np.int64)
+        a, b, c, d = (float(x) for x in model)
+        n = np.array([a, b, c])
+        scale = float(np.linalg.norm(n))
+        n = n / scale
+        # inliers must also agree in normal: a strip of a crossing wall is not this plane
+        agree = np.abs(normals[remaining[inl]] @ n) > cos_ok
+        good = inl[agree]
+        if len(good) < cfg.min_plane_points:
+            failures += 1
+            remaining = np.delete(remaining, inl) if len(inl) >= cfg.min_plane_points else remaining
+            continue
+        out.append((n, -d / scale, remaining[good]))
+        remaining = np.delete(remaining, good)
+    return out
+
+
+def _dominant_yaw(faces: list[tuple[F64, int]]) -> tuple[float, float]:
+    """Dominant wall axis angle [rad] in [0, pi/2) and the weight share near it (any tolerance later)."""
+    ang = np.array([np.arctan2(n[1], n[0]) for n, _ in faces])
+    w = np.array([c for _, c in faces], dtype=float)
+    z = (w * np.exp(4j * ang)).sum()
+    yaw = float(np.angle(z) / 4.0) % (np.pi / 2)
+    return yaw, float(abs(z) / w.sum())
+
+
+def _split_face(normal: F64, pts: F64, cfg: StructureConfig, origins: F64 | None) -> list[_Face]:
+    """Split a vertical plane's points where they leave a gap; orient each face towards its viewers."""
+    u_axis = np.array([-normal[1], normal[0], 0.0])
+    u = pts @ u_axis
+    order = np.argsort(u)
+    us = u[order]
+    cuts = np.nonzero(np.diff(us) > cfg.wall_gap_m)[0]
+    faces: list[_Face] = []
+    for idx in np.split(order, cuts + 1):
+        seg = pts[idx]
+        if len(seg) < cfg.min_plane_points // 3:
+            continue
+        n = normal.copy()
+        if origins is not None and float(((origins[idx] - seg) @ n).mean()) < 0:
+            n = -n
+        su = seg @ np.array([-n[1], n[0], 0.0])
+        faces.append(
+            _Face(
+                normal=n,
+                offset=float(np.median(seg @ n)),
+                u0=float(np.percentile(su, 0.5)),
+                u1=float(np.percentile(su, 99.5)),
+                z0=float(np.percentile(seg[:, 2], 0.5)),
+                z1=float(np.percentile(seg[:, 2], 99.5)),
+                count=len(seg),
+                points=seg,
+            )
+        )
+    return faces
+
+
+def _top_coverage(face: _Face, z_top: float, bin_m: float = 0.2) -> float:
+    """Share of the face's length with points above ``z_top`` (walls reach the ceiling)."""
+    u = face.points @ np.array([-face.normal[1], face.normal[0], 0.0])
+    bins = np.floor((u - face.u0) / bin_m).astype(np.int64)
+    n = max(1, int(np.ceil((face.u1 - face.u0) / bin_m)))
+    ok = (bins >= 0) & (bins < n)
+    hit = np.zeros(n, dtype=bool)
+    hit[bins[ok & (face.points[:, 2] >= z_top)]] = True
+    return float(hit.mean())
+
+
+def _union_find(n: int, pairs: list[tuple[int, int]]) -> list[int]:
+    parent = list(range(n))
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for a, b in pairs:
+        ra, rb = find(a), find(b)
+        if ra != rb:
+            parent[rb] = ra
+    return [find(i) for i in range(n)]
+
+
+def _drop_shadowed(faces: list[_Face], cfg: StructureConfig) -> list[_Face]:
+    """Drop faces lying a few cm behind a larger same-facing face (glass, recesses)."""
+    keep = []
+    for i, a in enumerate(faces):
+        shadowed = False
+        for j, b in enumerate(faces):
+            if i == j or float(a.normal @ b.normal) < 0.98 or b.count < a.count:
+                continue
+            behind = (
+                b.offset - a.offset
+            )  # a's plane lies this far behind b's (normals face the sensor)
+            overlap = min(a.u1, b.u1) - max(a.u0, b.u0)
+            if cfg.merge_offset_m <= behind <= cfg.max_wall_thickness_m and overlap > 0.5 * (
+                a.u1 - a.u0
+            ):
+                shadowed = True
+                break
+        if not shadowed:
+            keep.append(a)
+    return keep
+
+
+def _walls_from_faces(faces: list[_Face], cfg: StructureConfig) -> list[WallModel]:
+    """Group faces into walls (opposite faces a wall thickness apart, or coplanar overlapping).
+
+    A face lying a few centimetres *behind* a larger same-facing face it overlaps (glass set
+    into the wall, a recess) is not a wall of its own and is dropped.
+    """
+    faces = _drop_shadowed(faces, cfg)
+    pairs: list[tuple[int, int]] = []
+    for i, a in enumerate(faces):
+        for j in range(i + 1, len(faces)):
+            b = faces[j]
+            dot = float(a.normal @ b.normal)
+            if abs(dot) < 0.98:
+                continue
+            # express b in a's frame
+            sign = 1.0 if dot > 0 else -1.0
+            b_off = sign * b.offset
+            au = (a.u0, a.u1)
+            bu = sorted((sign * b.u0, sign * b.u1))
+            overlap = min(au[1], bu[1]) - max(au[0], bu[0])
+            if dot > 0:  # same facing: one face if coplanar and overlapping/adjacent
+                if abs(b_off - a.offset) < cfg.merge_offset_m and overlap > -cfg.wall_gap_m:
+                    pairs.append((i, j))
+            else:  # opposite facing: b must lie behind a (a's normal points away from b)
+                sep = a.offset - b_off
+                if 0.02 < sep < cfg.max_wall_thickness_m and overlap > 0.2:
+                    pairs.append((i, j))
+    roots = _union_find(len(faces), pairs)
+    walls: list[WallModel] = []
+    for root in sorted(set(roots)):
+        members = [faces[i] for i, r in enumerate(roots) if r == root]
+        ref = max(members, key=lambda f: f.count).normal
+        side_a = [f for f in members if f.normal @ ref > 0]
+        side_b = [f for f in members if f.normal @ ref < 0]
+        off_a = float(np.average([f.offset for f in side_a], weights=[f.count for f in side_a]))
+        us = [(f.u0, f.u1) if f.normal @ ref > 0 else (-f.u1, -f.u0) for f in members]
+        u0 = min(x for x, _ in us)
+        u1 = max(y for _, y in us)
+        if side_b:
+            off_b = -float(
+                np.average([f.offset for f in side_b], weights=[f.count for f in side_b])
+            )
+            thickness = abs(off_a - off_b)
+            centre = 0.5 * (off_a + off_b)
+            both = True
+        else:
+            thickness = cfg.default_wall_thickness_m
+            centre = off_a - 0.5 * thickness
+            both = False
+        walls.append(
+            WallModel(normal=ref, offset=centre, u0=u0, u1=u1, thickness=thickness, both_faces=both)
+        )
+    return walls
+
+
+def _wall_order(w: WallModel) -> tuple[float, float, float]:
+    """Naming order: longest first, then by direction and offset, rounded to 1 cm / 1 deg so
+    float noise cannot swap two walls of (nearly) equal length."""
+    angle = float(np.degrees(np.arctan2(w.normal[1], w.normal[0]))) % 360.0
+    return (-round(w.length(), 2), round(angle), round(w.offset, 2))
+
+
+def _snap_ends(walls: list[WallModel], reach: float) -> None:
+    """Extend/trim each wall end to the centre line of a perpendicular wall it meets."""
+    for w in walls:
+        for end in ("u0", "u1"):
+            u = getattr(w, end)
+            best: float | None = None
+            for o in walls:
+                if o is w or abs(float(o.normal @ w.normal)) > 0.2:
+                    continue
+                # where does w's centre line meet o's centre plane?
+                denom = float(o.normal @ w.direction)
+                if abs(denom) < 1e-6:
+                    continue
+                u_hit = (o.offset - float(o.normal @ w.origin)) / denom
+                if abs(u_hit - u) > reach:
+                    continue
+                # the meeting point must lie on o (within reach of its extent)
+                v_on_o = float((w.origin + u_hit * w.direction) @ o.direction)
+                if not (o.u0 - reach <= v_on_o <= o.u1 + reach):
+                    continue
+                if best is None or abs(u_hit - u) < abs(best - u):
+                    best = u_hit
+            if best is not None:
+                setattr(w, end, best)
+
+
+def _openings(
+    wall: WallModel,
+    cloud: F64,
+    ray_origins: F64,
+    z0: float,
+    z1: float,
+    cfg: StructureConfig,
+) -> list[tuple[str, Rect]]:
+    """Open regions of ``wall``: cells most crossing rays pass through (visibility reasoning)."""
+    from scipy import ndimage
+
+    n, d = wall.normal, wall.offset
+    do = ray_origins @ n - d
+    dp = cloud @ n - d
+    half = 0.5 * wall.thickness + 0.05
+    u_axis = wall.direction
+    g = cfg.grid_m
+    nu = max(1, int(np.ceil(wall.length() / g)))
+    nz = max(1, int(np.ceil((z1 - z0) / g)))
+    through = np.zeros((nu, nz))
+    hit = np.zeros((nu, nz))
+    # rays that cross the centre plane and end well beyond the far face
+    cross = (np.sign(do) != np.sign(dp)) & (np.abs(dp) > half) & (np.abs(do) > half)
+    cu = np.zeros(0)
+    cz = np.zeros(0)
+    if cross.any():
+        s = do[cross] / (do[cross] - dp[cross])
+        x = ray_origins[cross] + s[:, None] * (cloud[cross] - ray_origins[cross])
+        cu, cz = x @ u_axis, x[:, 2]
+        iu = np.floor((cu - wall.u0) / g).astype(np.int64)
+        iz = np.floor((cz - z0) / g).astype(np.int64)
+        ok = (iu >= 0) & (iu < nu) & (iz >= 0) & (iz < nz)
+        np.add.at(through, (iu[ok], iz[ok]), 1.0)
+    on = np.abs(dp) <= half
+    hu = cloud[on] @ u_axis
+    hz = cloud[on][:, 2]
+    if on.any():
+        x = cloud[on]
+        iu = np.floor((x @ u_axis - wall.u0) / g).astype(np.int64)
+        iz = np.floor((x[:, 2] - z0) / g).astype(np.int64)
+        ok = (iu >= 0) & (iu < nu) & (iz >= 0) & (iz < nz)
+        np.add.at(hit, (iu[ok], iz[ok]), 1.0)
+    total = through + hit
+    open_ = (total >= 2) & (through >= cfg.opening_min_through * np.maximum(total, 1))
+    open_ = ndimage.binary_closing(open_, structure=np.ones((3, 3)), iterations=1)
+    open_ = ndimage.binary_opening(open_, structure=np.ones((2, 2)))
+    labels, _count = ndimage.label(open_)
+    out: list[tuple[str, Rect]] = []
+    for sl in ndimage.find_objects(labels):
+        if sl is None:
+            continue
+        su, sz = sl
+        rect = Rect(
+            wall.u0 + su.start * g,
+            wall.u0 + su.stop * g,
+            z0 + sz.start * g,
+            min(z1, z0 + sz.stop * g),
+        )
+        # sub-cell edges: the extreme crossings of see-through rays near the cell box
+        near = (cu > rect.u0 - g) & (cu < rect.u1 + g) & (cz > rect.z0 - g) & (cz < rect.z1 + g)
+        if near.sum() >= 20:
+            lo_u, hi_u = np.percentile(cu[near], [0.2, 99.8])
+            lo_z, hi_z = np.percentile(cz[near], [0.2, 99.8])
+            # halfway to the nearest wall return beyond each edge (the sensor's sampling gap)
+            rows = (hz > lo_z) & (hz < hi_z)
+            cols = (hu > lo_u) & (hu < hi_u)
+            lo_u = _halfway(lo_u, hu[rows & (hu <= lo_u) & (hu > lo_u - 5 * g)], -1)
+            hi_u = _halfway(hi_u, hu[rows & (hu >= hi_u) & (hu < hi_u + 5 * g)], +1)
+            lo_z = _halfway(lo_z, hz[cols & (hz <= lo_z) & (hz > lo_z - 5 * g)], -1)
+            hi_z = _halfway(hi_z, hz[cols & (hz >= hi_z) & (hz < hi_z + 5 * g)], +1)
+            rect = Rect(float(lo_u), float(hi_u), float(max(lo_z, z0)), float(min(hi_z, z1)))
+        if (
+            rect.u1 - rect.u0 < cfg.opening_min_width_m
+            or rect.z1 - rect.z0 < cfg.opening_min_height_m
+        ):
+            continue
+        # keep a margin from the wall ends (corners are not openings)
+        if rect.u0 < wall.u0 + 0.05 or rect.u1 > wall.u1 - 0.05:
+            continue
+        is_door = rect.z0 <= z0 + cfg.door_max_sill_m and rect.z1 - rect.z0 >= cfg.door_min_height_m
+        if is_door:
+            rect = Rect(rect.u0, rect.u1, z0, rect.z1)
+        out.append(("door" if is_door else "window", rect))
+    return out
+
+
+def _halfway(edge: float, beyond: F64, side: int) -> float:
+    """Move an opening edge halfway to the closest wall return beyond it (if any)."""
+    if beyond.size == 0:
+        return edge
+    wall = float(beyond.max() if side < 0 else beyond.min())
+    return 0.5 * (edge + wall)
+
+
+def _clutter_boxes(
+    points: F64, cfg: StructureConfig, yaw: float, floor_z: float, ceiling_z: float
+) -> list[tuple[F64, I64]]:
+    """DBSCAN clusters of the leftover points -> boxes aligned with the walls (``yaw`` [rad])."""
+    from scenekit.scan.o3d import import_open3d
+
+    o3d = import_open3d()
+    if len(points) < cfg.clutter_min_points:
+        return []
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    labels = np.asarray(cloud.cluster_dbscan(eps=cfg.clutter_eps_m, min_points=8))
+    c, s = np.cos(-yaw), np.sin(-yaw)
+    rot = np.array([[c, -s], [s, c]])
+    boxes: list[tuple[F64, I64]] = []
+    for lab in range(int(labels.max()) + 1 if labels.size else 0):
+        pts = points[labels == lab]
+        if len(pts) < cfg.clutter_min_points:
+            continue
+        lo_z, hi_z = float(pts[:, 2].min()), float(pts[:, 2].max())
+        if hi_z - floor_z < cfg.clutter_min_height_m:
+            continue
+        if lo_z < floor_z + 0.2:
+            lo_z = floor_z
+        xy = pts[:, :2] @ rot.T
+        lo, hi = np.percentile(xy, 1, axis=0), np.percentile(xy, 99, axis=0)
+        if np.any(hi - lo < 0.05):
+            continue
+        centre = rot.T @ ((lo + hi) / 2)
+        half = (hi - lo) / 2
+        v, f = box_mesh(
+            (centre[0] - half[0], centre[1] - half[1], lo_z),
+            (centre[0] + half[0], centre[1] + half[1], min(hi_z, ceiling_z)),
+            yaw=yaw,
+        )
+        boxes.append((v, f))
+    return boxes
+
+
+def extract_structure(
+    points: F64,
+    cfg: StructureConfig,
+    *,
+    view_origins: F64 | None = None,
+    ray_origins: F64 | None = None,
+    ray_points: F64 | None = None,
+) -> Structure:
+    """Find floor, ceiling, walls, openings and clutter in ``points`` (world frame, Z up) [m].
+
+    ``view_origins`` (N,3) is the sensor position that saw each point (orients wall faces);
+    ``ray_origins``/``ray_points`` (M,3) are rays for the opening test (defaults: the same).
+    """
+    from scenekit.errors import ScenekitError
+
+    planes = _ransac_planes(points, cfg)
+    cos_v = np.cos(np.radians(cfg.vertical_tol_deg))
+    sin_v = np.sin(np.radians(cfg.vertical_tol_deg))
+    horizontal: list[tuple[float, npt.NDArray[np.int64]]] = []
+    vertical: list[tuple[F64, npt.NDArray[np.int64]]] = []
+    used = np.zeros(len(points), dtype=bool)
+    for n, off, idx in planes:
+        if abs(n[2]) > cos_v:
+            horizontal.append((off / n[2], idx))
+        elif abs(n[2]) < sin_v:
+            vertical.append((_horizontal(n), idx))
+    big = [(z, idx) for z, idx in horizontal if len(idx) >= 3 * cfg.min_plane_points]
+    if len(big) < 2:
+        raise ScenekitError(
+            "found no floor and ceiling planes in the cloud",
+            hint="is Z up? lower structure.min_plane_points",
+        )
+    floor_z = min(z for z, _ in big)
+    ceiling_z = max(z for z, _ in big)
+    floor_pts = np.zeros((0, 3))
+    for z, idx in horizontal:
+        if abs(z - floor_z) < 0.05 or abs(z - ceiling_z) < 0.05:
+            used[idx] = True
+        if abs(z - floor_z) < 0.05:
+            floor_pts = np.concatenate([floor_pts, points[idx]])
+    # the building: where its floor is (outdoor returns seen through windows are not walls)
+    inside_lo = np.percentile(floor_pts[:, :2], 0.5, axis=0) - 0.5
+    inside_hi = np.percentile(floor_pts[:, :2], 99.5, axis=0) + 0.5
+    # Manhattan snapping of wall normals
+    manhattan = False
+    yaw = 0.0
+    if vertical:
+        yaw, _ = _dominant_yaw([(n, len(idx)) for n, idx in vertical])
+        tol = np.radians(cfg.manhattan_tol_deg)
+        close = []
+        for n, _idx in vertical:
+            a = (np.arctan2(n[1], n[0]) - yaw) % (np.pi / 2)
+            close.append(min(a, np.pi / 2 - a) < tol)
+        share = sum(len(idx) for (n, idx), c in zip(vertical, close, strict=True) if c) / sum(
+            len(idx) for _, idx in vertical
+        )
+        if share >= cfg.manhattan_min_share:
+            manhattan = True
+            snapped = []
+            for (n, idx), c in zip(vertical, close, strict=True):
+                if c:
+                    a = np.arctan2(n[1], n[0])
+                    k = np.round((a - yaw) / (np.pi / 2))
+                    a2 = yaw + k * np.pi / 2
+                    n = np.array([np.cos(a2), np.sin(a2), 0.0])
+                snapped.append((n, idx))
+            vertical = snapped
+    faces: list[_Face] = []
+    for n, idx in vertical:
+        for face in _split_face(
+            n, points[idx], cfg, None if view_origins is None else view_origins[idx]
+        ):
+            tall = face.z1 >= ceiling_z - 0.35 and face.z1 - face.z0 >= cfg.min_wall_height_m
+            mid = np.median(face.points[:, :2], axis=0)
+            inside = bool(np.all((mid > inside_lo) & (mid < inside_hi)))
+            low = face.z0 <= floor_z + 1.0
+            top = _top_coverage(face, ceiling_z - 0.5)
+            if (
+                face.u1 - face.u0 >= cfg.min_wall_length_m
+                and tall
+                and inside
+                and low
+                and top >= cfg.min_top_coverage
+            ):
+                faces.append(face)
+                used[idx] = True
+    walls = _walls_from_faces(faces, cfg)
+    walls = [w for w in walls if w.length() >= cfg.min_wall_length_m]
+    _snap_ends(walls, reach=cfg.corner_snap_m)
+    r_o = view_origins if ray_origins is None else ray_origins
+    r_p = points if ray_points is None else ray_points
+    objects: dict[str, tuple[str, F64, I64]] = {}
+    # floor and ceiling: the walls' bounding rectangle in the Manhattan frame
+    c, s = np.cos(yaw), np.sin(yaw)
+    axes = np.array([[c, s], [-s, c]])
+    ends = (
+        np.array([(w.origin + u * w.direction)[:2] for w in walls for u in (w.u0, w.u1)])
+        if walls
+        else points[:, :2]
+    )
+    local = ends @ axes.T
+    lo, hi = local.min(axis=0), local.max(axis=0)
+    corners2 = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]]) @ axes
+    floor_v = np.column_stack([corners2, np.full(4, floor_z)])
+    objects["floor_000"] = ("floor", *quad_mesh(floor_v))
+    ceil_v = np.column_stack([corners2[::-1], np.full(4, ceiling_z)])
+    objects["ceiling_000"] = ("ceiling", *quad_mesh(ceil_v))
+    n_win = n_door = 0
+    wall_names: dict[str, WallModel] = {}
+    for k, w in enumerate(sorted(walls, key=_wall_order)):
+        wall_names[f"wall_{k:03d}"] = w
+        if r_o is not None:
+            w.openings = _openings(w, r_p, r_o, floor_z, ceiling_z, cfg)
+        rects = wall_rectangles(w.u0, w.u1, floor_z, ceiling_z, [r for _, r in w.openings])
+        o = w.origin
+        quads = [quad_mesh(wall_quad(o, w.direction, r)) for r in rects]
+        objects[f"wall_{k:03d}"] = ("wall", *merge_meshes(quads))
+        for kind, r in w.openings:
+            if kind == "window":
+                objects[f"window_{n_win:03d}"] = (
+                    "window",
+                    *quad_mesh(wall_quad(o, w.direction, r)),
+                )
+                n_win += 1
+            elif cfg.doors_closed:
+                objects[f"door_{n_door:03d}"] = ("door", *quad_mesh(wall_quad(o, w.direction, r)))
+                n_door += 1
+    walls_sorted = sorted(walls, key=_wall_order)
+    # clutter: points off the planes, inside the rooms
+    rest = ~used
+    m = cfg.clutter_margin_m
+    rest &= (points[:, 2] > floor_z + m) & (points[:, 2] < ceiling_z - m)
+    for w in walls:
+        dist = np.abs(points @ w.normal - w.offset)
+        u = points @ w.direction
+        rest &= ~((dist < 0.5 * w.thickness + m) & (u > w.u0 - m) & (u < w.u1 + m))
+    inside = points[:, :2] @ axes.T
+    rest &= np.all((inside > lo + 0.05) & (inside < hi - 0.05), axis=1)
+    boxes = _clutter_boxes(points[rest], cfg, yaw, floor_z, ceiling_z)
+    for i, (v, f) in enumerate(boxes):
+        objects[f"furniture_{i:03d}"] = ("furniture", v, f)
+    return Structure(
+        objects=objects,
+        walls=walls_sorted,
+        wall_names=wall_names,
+        floor_z=floor_z,
+        ceiling_z=ceiling_z,
+        manhattan=manhattan,
+        yaw_deg=float(np.degrees(yaw)),
+        planes=len(planes),
+        clutter_points=int(rest.sum()),
+    )
