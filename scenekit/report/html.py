@@ -1,0 +1,413 @@
+"""``OUT/report.html`` (one self-contained file: images inlined as base64, no scripts) + ``report.json``.
+
+Everything is read back from the run folder written by :func:`scenekit.pipeline.run`, so a
+report can be rebuilt from a finished run alone.
+"""
+
+from __future__ import annotations
+
+import base64
+import datetime as dt
+import html
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from scenekit.pipeline import PipelineConfig
+
+__all__ = ["build_report", "write_report"]
+
+CSS = """
+body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:0 auto;max-width:1100px;
+padding:1.2em;color:#222;line-height:1.4}
+h1{font-size:1.6em;margin-bottom:.2em}h2{border-bottom:1px solid #ddd;padding-bottom:.2em;margin-top:1.6em}
+table{border-collapse:collapse;margin:.6em 0;font-size:.9em}
+td,th{border:1px solid #ccc;padding:.25em .6em;text-align:left;vertical-align:top}
+th{background:#f3f3f3}td.num{text-align:right;font-variant-numeric:tabular-nums}
+.figs{display:flex;flex-wrap:wrap;gap:1em}.figs figure{margin:0;max-width:100%}
+figure img{max-width:100%;border:1px solid #eee}figcaption{font-size:.85em;color:#555}
+.ok{color:#17702b;font-weight:600}.bad{color:#b00020;font-weight:600}.muted{color:#777}
+code{background:#f6f6f6;padding:0 .2em}
+"""
+
+
+def _esc(x: Any) -> str:
+    return html.escape(str(x), quote=True)
+
+
+def _fmt(x: Any, nd: int = 3) -> str:
+    if x is None:
+        return "-"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, float):
+        return f"{x:.{nd}g}" if abs(x) >= 1e4 or (x != 0 and abs(x) < 1e-3) else f"{x:.{nd}f}"
+    return str(x)
+
+
+def _img(data: bytes | None, caption: str, width: int | None = None) -> str:
+    if not data:
+        return ""
+    b64 = base64.b64encode(data).decode("ascii")
+    style = f' style="max-width:{width}px"' if width else ""
+    return (
+        f'<figure{style}><img alt="{_esc(caption)}" src="data:image/png;base64,{b64}">'
+        f"<figcaption>{_esc(caption)}</figcaption></figure>"
+    )
+
+
+def _read_json(path: Path) -> Any:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+def _read_bytes(path: Path) -> bytes | None:
+    try:
+        return path.read_bytes()
+    except OSError:
+        return None
+
+
+def _table(rows: list[list[Any]], header: list[str] | None = None) -> str:
+    out = ["<table>"]
+    if header:
+        out.append("<tr>" + "".join(f"<th>{_esc(h)}</th>" for h in header) + "</tr>")
+    for r in rows:
+        cells = []
+        for c in r:
+            cls = ' class="num"' if isinstance(c, int | float) and not isinstance(c, bool) else ""
+            cells.append(f"<td{cls}>{_esc(_fmt(c))}</td>")
+        out.append("<tr>" + "".join(cells) + "</tr>")
+    out.append("</table>")
+    return "".join(out)
+
+
+def _kv(d: dict[str, Any]) -> str:
+    return _table([[k, v] for k, v in d.items()])
+
+
+# name -> (metrics section, key, threshold, "lt" | "ge")
+TARGETS: dict[str, tuple[str, str, float, str]] = {
+    "path_gain_rmse_db_below_3": ("path_gain_db", "rmse", 3.0, "lt"),
+    "top1_at_least_0.80": ("beams", "top1", 0.80, "ge"),
+    "top_k_at_least_0.95": ("beams", "top_k", 0.95, "ge"),
+}
+
+
+def targets(metrics: dict[str, Any] | None) -> dict[str, bool | None]:
+    """The issue's fidelity targets: met (True), missed (False) or not measurable (None)."""
+    out: dict[str, bool | None] = {}
+    for name, (section, key, threshold, how) in TARGETS.items():
+        value = ((metrics or {}).get(section) or {}).get(key)
+        if value is None:
+            out[name] = None
+        else:
+            out[name] = float(value) < threshold if how == "lt" else float(value) >= threshold
+    return out
+
+
+def _mark(ok: bool | None, text: str) -> str:
+    if ok is None:
+        return text
+    return f"{text} ({'met' if ok else 'missed'})"
+
+
+def _materials(scene_json: Any) -> list[dict[str, Any]]:
+    rows: list[dict[str, Any]] = []
+    for o in (scene_json or {}).get("objects", []):
+        mat = o.get("material") or {}
+        prov = o.get("provenance") or {}
+        rows.append(
+            {
+                "object": o.get("name"),
+                "category": o.get("category"),
+                "material": mat.get("itu_type") or mat.get("kind"),
+                "thickness_m": mat.get("thickness_m"),
+                "decided_by": prov.get("decided_by"),
+                "rule": prov.get("rule"),
+            }
+        )
+    return rows
+
+
+def _provenance(run_dir: Path) -> dict[str, Any]:
+    try:
+        import scenekit.dataset
+
+        with scenekit.dataset.open(run_dir) as ds:
+            return {k: v for k, v in ds.attrs.items() if k != "config_json"}
+    except Exception:  # an unreadable dataset leaves the section empty, never the report
+        return {}
+
+
+def _plan(scene_dir: Path, z_m: float) -> Any:
+    from scenekit.fidelity import _plan_of
+
+    return _plan_of(scene_dir, z_m)
+
+
+def build_report(
+    out: Path,
+    *,
+    bundle: Path,
+    config: PipelineConfig,
+    timings_s: dict[str, float],
+    cir_receivers: int = 4,
+) -> tuple[str, dict[str, Any]]:
+    """The HTML text and the JSON document of the run folder ``out``."""
+    from scenekit.report.plots import beam_map_png, pdp_png
+
+    out = Path(out)
+    recon = _read_json(out / "reconstruct" / "report.json") or {}
+    twin_scene = _read_json(out / "twin" / "scene.json")
+    lint = _read_json(out / "lint.json") or {}
+    fid = _read_json(out / "fidelity" / "fidelity.json")
+    dataset = out / "dataset"
+    gt_dataset = out / "ground_truth" / "dataset"
+    stamps = {p.stem: _read_json(p) for p in sorted((out / "stamps").glob("*.json"))}
+    materials = _materials(twin_scene)
+    provenance = _provenance(dataset)
+    sim = config.simulate
+    heights = [float(r.positions()[0, 2]) for r in sim.receivers]
+    plan = _plan(out / "twin", heights[0] if heights else 1.2)
+    now = dt.datetime.now(dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+    import scenekit
+
+    doc: dict[str, Any] = {
+        "schema_version": 1,
+        "created_utc": now,
+        "scenekit_version": scenekit.__version__,
+        "bundle": str(bundle),
+        "run_dir": str(out),
+        "timings_s": timings_s,
+        "stages": {
+            k: {"key": v.get("key"), "seconds": v.get("seconds")} for k, v in stamps.items() if v
+        },
+        "reconstruction": {
+            k: recon.get(k)
+            for k in ("points_in", "points_clean", "triangles", "objects", "timings_s", "manhattan")
+        }
+        | {
+            "evaluation": {
+                k: v for k, v in (recon.get("evaluation") or {}).items() if k != "plan_png"
+            }
+        },
+        "materials": materials,
+        "lint": lint.get("summary"),
+        "dropped_receivers": _read_json(out / "dropped_receivers.json") or [],
+        "fidelity": (fid or {}).get("metrics"),
+        "fidelity_targets": targets((fid or {}).get("metrics")) if fid else None,
+        "provenance": provenance,
+        "config": config.model_dump(mode="json"),
+    }
+
+    parts: list[str] = [
+        '<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">',
+        '<meta name="viewport" content="width=device-width,initial-scale=1">',
+        f"<title>scenekit run: {_esc(bundle.name)}</title><style>{CSS}</style></head><body>",
+        f"<h1>scenekit digital twin: {_esc(bundle.name)}</h1>",
+        f'<p class="muted">bundle <code>{_esc(bundle)}</code> &middot; run <code>{_esc(out)}</code>'
+        f" &middot; {now} &middot; scenekit {_esc(scenekit.__version__)}</p>",
+    ]
+
+    # fidelity first: the question a twin user asks
+    parts.append("<h2>Twin fidelity (twin vs ground truth)</h2>")
+    if fid:
+        m = fid["metrics"]
+        pg, ds_, los, beams = m["path_gain_db"], m["delay_spread_ns"], m["los"], m["beams"]
+        met = targets(m)
+        rows = [
+            ["samples", m["samples"], ""],
+            ["path-gain RMSE [dB]", pg["rmse"], _mark(met["path_gain_rmse_db_below_3"], "< 3")],
+            ["path-gain |error| 95th percentile [dB]", pg["p95_abs"], ""],
+            ["path-gain bias (twin - GT) [dB]", pg["mean"], ""],
+            ["samples with a path in one run only", pg["path_only_twin"] + pg["path_only_gt"], ""],
+            ["RMS delay-spread RMSE [ns]", ds_["rmse"], ""],
+            ["RMS delay-spread |error| 95th percentile [ns]", ds_["p95_abs"], ""],
+            ["LoS/NLoS agreement", los["agreement"], ""],
+            [
+                "best-beam top-1 agreement",
+                beams["top1"],
+                _mark(met["top1_at_least_0.80"], "≥ 0.80"),
+            ],
+            [
+                f"best-beam top-{beams['k']} agreement",
+                beams["top_k"],
+                _mark(met["top_k_at_least_0.95"], "≥ 0.95"),
+            ],
+            ["beam-selection loss, mean [dB]", beams["loss_db_mean"], ""],
+            ["beam-selection loss, 95th percentile [dB]", beams["loss_db_p95"], ""],
+        ]
+        parts.append(_table(rows, ["metric", "value", "target"]))
+        parts.append('<div class="figs">')
+        parts.append(_img(_read_bytes(out / "fidelity" / "scatter.png"), "path gain per sample"))
+        parts.append(_img(_read_bytes(out / "fidelity" / "error_map.png"), "error map"))
+        parts.append("</div>")
+    else:
+        parts.append(
+            '<p class="muted">no ground truth in the bundle (or fidelity.enabled = false)</p>'
+        )
+
+    # reconstruction
+    parts.append("<h2>Reconstruction</h2>")
+    ev = recon.get("evaluation") or {}
+    parts.append('<div class="figs">')
+    parts.append(
+        _img(_read_bytes(out / "reconstruct" / "plan.png"), "plan view: twin, trajectory, GT", 640)
+    )
+    for p in sorted((dataset / "images").glob("paths_*.png")):
+        parts.append(_img(_read_bytes(p), f"twin rendered with paths ({p.stem[6:]})", 640))
+    parts.append("</div>")
+    summary = {
+        "points in": recon.get("points_in"),
+        "points after cleaning": recon.get("points_clean"),
+        "objects": recon.get("objects"),
+        "triangles": recon.get("triangles"),
+        "Manhattan walls": recon.get("manhattan"),
+    }
+    traj = ev.get("trajectory") or {}
+    if traj:
+        summary["trajectory ATE RMSE [m]"] = traj.get("ate_rmse_m")
+        summary["odometry ATE RMSE [m]"] = traj.get("ate_rmse_odometry_m")
+    struct = ev.get("structure_vs_gt_scene") or {}
+    if struct:
+        summary["structure chamfer vs GT [m]"] = struct.get("chamfer_m")
+        summary["structure F-score @5 cm"] = struct.get("fscore@5cm")
+    parts.append(_kv(summary))
+    counts = ev.get("object_counts") or {}
+    if counts:
+        parts.append(
+            _table(
+                [[c, v.get("reconstructed"), v.get("ground_truth")] for c, v in counts.items()],
+                ["class", "objects (twin)", "objects (GT)"],
+            )
+        )
+
+    # materials
+    parts.append("<h2>Materials</h2>")
+    parts.append(
+        _table(
+            [
+                [
+                    r["object"],
+                    r["category"],
+                    r["material"],
+                    r["thickness_m"],
+                    r["decided_by"],
+                    r["rule"],
+                ]
+                for r in materials
+            ],
+            ["object", "category", "ITU material", "thickness [m]", "decided by", "rule"],
+        )
+    )
+
+    # lint
+    parts.append("<h2>Lint</h2>")
+    ls = lint.get("summary") or {}
+    cls = "ok" if not ls.get("errors") else "bad"
+    parts.append(
+        f'<p class="{cls}">{_esc(ls.get("errors", 0))} errors, {_esc(ls.get("warnings", 0))} warnings, '
+        f"{_esc(ls.get('notes', 0))} notes at {_esc(_fmt(sim.frequency_hz / 1e9))} GHz</p>"
+    )
+    findings = lint.get("findings") or []
+    if findings:
+        parts.append(
+            _table(
+                [
+                    [
+                        f["code"],
+                        f["severity"],
+                        f["message"],
+                        f"{Path(f['path']).name}:{f['start']['line']}",
+                    ]
+                    for f in findings[:50]
+                ],
+                ["code", "severity", "message", "where"],
+            )
+        )
+
+    # dataset
+    parts.append("<h2>Channel dataset</h2>")
+    dropped = _read_json(out / "dropped_receivers.json") or []
+    if dropped:
+        parts.append(
+            f"<p>{len(dropped)} receivers were dropped from both simulations: they lie inside a "
+            "closed object of the twin or of the ground truth (<code>devices.drop_inside</code>).</p>"
+        )
+        parts.append(
+            _table(
+                [
+                    [
+                        d["set"],
+                        d["index"],
+                        ", ".join(f"{x:.2f}" for x in d["position_m"]),
+                        d["inside"],
+                    ]
+                    for d in dropped[:30]
+                ],
+                ["set", "index", "position [m]", "inside"],
+            )
+        )
+    parts.append('<div class="figs">')
+    for p in sorted((dataset / "images").glob("radio_map_*.png")):
+        parts.append(_img(_read_bytes(p), f"twin: {p.stem}", 520))
+        gt = gt_dataset / "images" / p.name
+        if gt.is_file():
+            parts.append(_img(_read_bytes(gt), f"ground truth: {p.stem}", 520))
+    parts.append('</div><div class="figs">')
+    if (dataset / "manifest.csv").is_file():
+        parts.append(
+            _img(pdp_png(dataset, cir_receivers), "CIR / power-delay profiles (twin)", 640)
+        )
+        parts.append(_img(beam_map_png(dataset, plan), "best-beam labels (twin)", 640))
+    parts.append("</div>")
+
+    # timings and provenance
+    parts.append("<h2>Timings</h2>")
+    parts.append(
+        _table(
+            [[k, round(v, 2)] for k, v in timings_s.items()]
+            + [["total", round(sum(timings_s.values()), 2)]],
+            ["stage", "seconds (when last computed)"],
+        )
+    )
+    if recon.get("timings_s"):
+        parts.append(
+            _table(
+                [[k, round(float(v), 2)] for k, v in recon["timings_s"].items()],
+                ["reconstruct step", "seconds"],
+            )
+        )
+    parts.append("<h2>Provenance</h2>")
+    prov = dict(provenance)
+    prov["bundle"] = str(bundle)
+    prov["stage keys"] = ", ".join(
+        f"{k}={str((v or {}).get('key', ''))[:12]}" for k, v in stamps.items()
+    )
+    parts.append(_kv(prov))
+    parts.append("</body></html>\n")
+    return "".join(parts), doc
+
+
+def write_report(
+    out: Path,
+    *,
+    bundle: Path,
+    config: PipelineConfig,
+    timings_s: dict[str, float],
+    cir_receivers: int = 4,
+) -> tuple[Path, Path]:
+    """Write ``out/report.html`` and ``out/report.json`` atomically; returns both paths."""
+    from scenekit.atomic import write_text_atomic
+
+    text, doc = build_report(
+        out, bundle=bundle, config=config, timings_s=timings_s, cir_receivers=cir_receivers
+    )
+    json_path, html_path = Path(out) / "report.json", Path(out) / "report.html"
+    write_text_atomic(json_path, json.dumps(doc, indent=1, default=str) + "\n")
+    write_text_atomic(html_path, text)
+    return html_path, json_path
