@@ -111,7 +111,7 @@ def reconstruct(
         Path | None,
         typer.Option(
             "--config",
-            help="TOML thresholds ([align], [clean], [structure]); unknown keys are errors.",
+            help="TOML thresholds (tables align, clean, structure); unknown keys are errors.",
         ),
     ] = None,
     report: Annotated[
@@ -152,7 +152,9 @@ def reconstruct(
     )
     ev = rep.get("evaluation", {})
     if "trajectory" in ev:
-        console.print(f"  ATE {ev['trajectory']['ate_rmse_m'] * 100:.2f} cm (aligned in yaw + translation)")
+        console.print(
+            f"  ATE {ev['trajectory']['ate_rmse_m'] * 100:.2f} cm (aligned in yaw + translation)"
+        )
     if "structure_vs_gt_scene" in ev:
         console.print(f"  structure F-score@5cm {ev['structure_vs_gt_scene']['fscore@5cm']:.3f}")
     if json_out:

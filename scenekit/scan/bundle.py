@@ -60,7 +60,7 @@ ODOMETRY_CSV = "odometry.csv"
 IMU_CSV = "imu.csv"
 GT_DIR = "ground_truth"
 GT_POSES = "poses.csv"
-SCAN_SUFFIXES = (".npz", ".ply", ".pcd")
+SCAN_SUFFIXES = (".npz", ".ply", ".pcd", ".bin")
 POSE_HEADER = ("timestamp", "x", "y", "z", "qx", "qy", "qz", "qw")
 IMU_HEADER = ("timestamp", "wx", "wy", "wz", "ax", "ay", "az")
 SCANS_HEADER = ("index", "timestamp", "file")
@@ -188,7 +188,7 @@ def _check_cloud(points: npt.NDArray[Any], path: Path, scan_index: int | None) -
 
 
 def read_cloud(path: Path, *, scan_index: int | None = None) -> Scan:
-    """Read one sensor-frame cloud from NPZ (``points``, ``intensity``, ``time``), PLY or PCD."""
+    """Read one sensor-frame cloud: NPZ (``points``, ``intensity``, ``time``), PLY, PCD or KITTI ``.bin``."""
     path = Path(path)
     where = f" (scan {scan_index})" if scan_index is not None else ""
     if not path.is_file():
@@ -210,6 +210,17 @@ def read_cloud(path: Path, *, scan_index: int | None = None) -> Scan:
             raise
         except Exception as exc:  # zipfile.BadZipFile, ValueError, OSError, ...
             raise BundleError(f"corrupt NPZ{where}: {exc}", path=path) from exc
+    elif suffix == ".bin":  # KITTI Velodyne: float32 x, y, z, reflectance per point
+        size = path.stat().st_size
+        if size == 0:
+            raise BundleError(f"empty point cloud{where}", path=path)
+        if size % 16:
+            raise BundleError(
+                f"KITTI .bin size {size} is not a multiple of 16 bytes (x, y, z, i float32){where}",
+                path=path,
+            )
+        raw = np.fromfile(path, dtype="<f4").reshape(-1, 4)
+        points, intensity = raw[:, :3], raw[:, 3]
     elif suffix in (".ply", ".pcd"):
         from scenekit.scan.o3d import import_open3d
 
@@ -233,7 +244,9 @@ def read_cloud(path: Path, *, scan_index: int | None = None) -> Scan:
                 break
     else:
         raise BundleError(
-            f"unsupported scan format {suffix!r}{where}", path=path, hint="use .npz, .ply or .pcd"
+            f"unsupported scan format {suffix!r}{where}",
+            path=path,
+            hint="use .npz, .ply, .pcd or KITTI .bin",
         )
     pts = _check_cloud(points, path, scan_index)
     n = pts.shape[0]
@@ -252,9 +265,14 @@ def read_cloud(path: Path, *, scan_index: int | None = None) -> Scan:
 
 
 def write_cloud(path: Path, scan: Scan, *, dtype: str = "float32") -> None:
-    """Write a cloud as NPZ (``dtype`` float32 or float16 positions) or PLY/PCD (float32)."""
+    """Write a cloud as NPZ (``dtype`` float32 or float16 positions), PLY/PCD or KITTI ``.bin`` (float32)."""
     path = Path(path)
     suffix = path.suffix.lower()
+    if suffix == ".bin":
+        inten = scan.intensity if scan.intensity is not None else np.zeros(len(scan.points))
+        raw = np.column_stack([scan.points, inten]).astype("<f4")
+        path.write_bytes(raw.tobytes())
+        return
     if suffix == ".npz":
         arrays: dict[str, npt.NDArray[Any]] = {"points": scan.points.astype(dtype)}
         if scan.intensity is not None:
@@ -388,7 +406,7 @@ def _read_scans_csv(root: Path) -> list[ScanRecord]:
                 f"scan {index}: unsupported file type {rel.suffix!r}",
                 path=path,
                 line=line,
-                hint="use .npz, .ply or .pcd",
+                hint="use .npz, .ply, .pcd or KITTI .bin",
             )
         records.append(ScanRecord(index=index, timestamp=stamp, file=rel.as_posix()))
     stamps = np.array([r.timestamp for r in records])
@@ -578,8 +596,8 @@ def write_bundle(
             raise OutputExistsError(f"{out} is a non-empty folder that is not a scan bundle")
         if not overwrite:
             raise OutputExistsError(f"{out} already exists", hint="pass --force to replace it")
-    if scan_format not in ("npz", "ply", "pcd"):
-        raise BundleError(f"unsupported scan format {scan_format!r}", hint="npz, ply or pcd")
+    if scan_format not in ("npz", "ply", "pcd", "bin"):
+        raise BundleError(f"unsupported scan format {scan_format!r}", hint="npz, ply, pcd or bin")
     out.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.staging-"))
     try:

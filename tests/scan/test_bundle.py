@@ -56,7 +56,7 @@ def _bundle(tmp: Path, fmt: str = "npz") -> Path:
     return out
 
 
-@pytest.mark.parametrize("fmt", ["npz", "ply", "pcd"])
+@pytest.mark.parametrize("fmt", ["npz", "ply", "pcd", "bin"])
 def test_round_trip(tmp_path: Path, fmt: str) -> None:
     out = _bundle(tmp_path, fmt)
     b = read_bundle(out)
@@ -70,6 +70,12 @@ def test_round_trip(tmp_path: Path, fmt: str) -> None:
     np.testing.assert_allclose(scan.intensity, ref.intensity, atol=2e-3)
     assert b.imu is not None and len(b.imu) == 201
     assert len(b.odometry) == 5
+
+
+def test_kitti_bin_size_checked(tmp_path: Path) -> None:
+    (tmp_path / "x.bin").write_bytes(b"\0" * 20)
+    with pytest.raises(BundleError, match="not a multiple of 16 bytes"):
+        read_cloud(tmp_path / "x.bin", scan_index=2)
 
 
 def test_float16_npz_and_time(tmp_path: Path) -> None:
