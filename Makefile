@@ -40,6 +40,7 @@ check: install
 	$(BIN)/scenekit lint samples/
 
 bench: install
+	$(BIN)/python -m pip install --quiet -e ".[bench]"
 	$(BIN)/python bench/roundtrip.py
 	$(BIN)/python bench/lint.py
 	$(BIN)/python bench/simulate.py
