@@ -164,6 +164,9 @@ def reconstruct(
 
 
 def register(app: typer.Typer) -> None:
-    """Add ``scan simulate`` and ``reconstruct`` to the app."""
+    """Add ``scan simulate``, ``scan import`` and ``reconstruct`` to the app."""
+    from scenekit.cli.scan_import import register as register_import
+
+    register_import(scan_app)
     app.add_typer(scan_app, name="scan")
     app.command("reconstruct")(reconstruct)

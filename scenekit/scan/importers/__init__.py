@@ -1,0 +1,1 @@
+"""Importers that turn other scanner/mapping formats into a scenekit scan bundle."""
