@@ -60,6 +60,18 @@ class CleanConfig(_Section):
     voxel_m: float = Field(0.03, gt=0, description="output voxel [m]")
     sor_neighbours: int = Field(12, ge=2)
     sor_std_ratio: float = Field(2.5, gt=0)
+    remove_dynamic: bool = Field(
+        False, description="drop points on moving objects (other scans saw through them)"
+    )
+    dynamic_voxel_m: float = Field(0.1, gt=0, description="visibility vote grid [m]")
+    dynamic_min_votes: int = Field(2, ge=1, description="scans that must see through a voxel")
+    dynamic_free_ratio: float = Field(
+        2.0, gt=0, description="see-through scans needed per scan with a return in the voxel"
+    )
+    dynamic_margin_m: float = Field(
+        0.25, ge=0, description="a ray must end this far beyond the voxel [m]"
+    )
+    dynamic_max_rays: int = Field(300_000, ge=1, description="rays traced (seeded subset)")
 
 
 class StructureConfig(_Section):
@@ -114,6 +126,21 @@ class StructureConfig(_Section):
     clutter_min_points: int = Field(40, ge=3)
     clutter_min_height_m: float = Field(0.25, gt=0)
     clutter_margin_m: float = Field(0.08, ge=0, description="keep clutter this far from planes [m]")
+    clutter: Literal["boxes", "poisson", "auto"] = Field(
+        "boxes",
+        description="clutter as wall-aligned boxes, Poisson surfaces, or Poisson when large (auto)",
+    )
+    clutter_poisson_min_extent_m: float = Field(
+        1.0, gt=0, description="auto: Poisson for clusters at least this large [m]"
+    )
+    clutter_poisson_min_points: int = Field(300, ge=10, description="fewer: a box")
+    clutter_poisson_depth: int = Field(7, ge=3, le=12, description="Poisson octree depth")
+    clutter_poisson_density_quantile: float = Field(
+        0.1, ge=0, lt=1, description="drop Poisson vertices below this density quantile"
+    )
+    clutter_triangles: int = Field(
+        300, ge=12, description="triangle budget per Poisson clutter mesh"
+    )
 
 
 class ReconstructConfig(_Section):

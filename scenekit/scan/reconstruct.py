@@ -18,7 +18,7 @@ from scenekit.scan.config import CleanConfig, ReconstructConfig, StructureConfig
 from scenekit.scan.geometry import F64, I64, transform_points
 from scenekit.scan.structure import Structure, extract_structure
 
-__all__ = ["ReconstructResult", "clean_cloud", "reconstruct", "voxel_average"]
+__all__ = ["ReconstructResult", "clean_cloud", "reconstruct", "remove_dynamic", "voxel_average"]
 
 ProgressFactory = Callable[[str], AbstractContextManager[Callable[[int, int], None]]]
 
@@ -111,6 +111,30 @@ def clean_cloud(cloud: GlobalCloud, cfg: CleanConfig) -> tuple[F64, F64]:
     )
     idx = np.asarray(keep, dtype=np.int64)
     return pts[idx], org[idx]
+
+
+def remove_dynamic(cloud: GlobalCloud, cfg: CleanConfig) -> tuple[GlobalCloud, int]:
+    """Drop points on moving objects (``scenekit.scan.dynamic``); returns (cloud, removed)."""
+    from scenekit.scan.dynamic import dynamic_points
+
+    votes = dynamic_points(
+        cloud.points,
+        cloud.origins,
+        cloud.scan_id,
+        voxel_m=cfg.dynamic_voxel_m,
+        min_votes=cfg.dynamic_min_votes,
+        free_ratio=cfg.dynamic_free_ratio,
+        margin_m=cfg.dynamic_margin_m,
+        max_rays=cfg.dynamic_max_rays,
+    )
+    keep = ~votes.dynamic
+    out = GlobalCloud(
+        points=cloud.points[keep],
+        origins=cloud.origins,
+        scan_id=cloud.scan_id[keep],
+        intensity=None if cloud.intensity is None else cloud.intensity[keep],
+    )
+    return out, int(votes.dynamic.sum())
 
 
 def _load_gt_objects(folder: Path) -> dict[str, tuple[str, F64, I64]]:
@@ -320,6 +344,9 @@ def reconstruct(
     t = time.perf_counter()
     with prog("map + clean") as upd:
         gcloud = map_points(bundle, alignment, cfg.align, scans)
+        n_dynamic = 0
+        if cfg.clean.remove_dynamic:
+            gcloud, n_dynamic = remove_dynamic(gcloud, cfg.clean)
         upd(1, 2)
         pts, origins = clean_cloud(gcloud, cfg.clean)
         upd(2, 2)
@@ -388,6 +415,7 @@ def reconstruct(
     result.report = {
         "points_in": n_in,
         "points_mapped": len(gcloud.points),
+        "points_dynamic_removed": n_dynamic,
         "points_clean": len(pts),
         "triangles": triangles,
         "objects": len(objects),
@@ -397,6 +425,7 @@ def reconstruct(
         "registration_s": alignment.seconds_in_registration,
         "prediction": alignment.prediction,
         "registration_skipped": alignment.updated.count(False),
+        "clutter_meshes": structure.clutter_meshes,
         "manhattan": structure.manhattan,
         "walls": [
             {"length_m": w.length(), "thickness_m": w.thickness, "both_faces": w.both_faces}

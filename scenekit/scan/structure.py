@@ -91,6 +91,8 @@ class Structure:
     yaw_deg: float
     planes: int
     clutter_points: int
+    # Poisson clutter: name -> triangles before/after, hausdorff_m, rms_m [m] of simplification
+    clutter_meshes: dict[str, dict[str, float]] = field(default_factory=dict)
 
 
 def _horizontal(v: F64) -> F64:
@@ -411,9 +413,16 @@ def _halfway(edge: float, beyond: F64, side: int) -> float:
 
 
 def _clutter_boxes(
-    points: F64, cfg: StructureConfig, yaw: float, floor_z: float, ceiling_z: float
-) -> list[tuple[F64, I64]]:
-    """DBSCAN clusters of the leftover points -> boxes aligned with the walls (``yaw`` [rad])."""
+    points: F64,
+    cfg: StructureConfig,
+    yaw: float,
+    floor_z: float,
+    ceiling_z: float,
+    origins: F64 | None = None,
+) -> list[tuple[F64, I64, dict[str, float] | None]]:
+    """DBSCAN clusters of the leftover points -> boxes aligned with the walls (``yaw`` [rad]),
+    or (``cfg.clutter``) Poisson surfaces simplified to ``cfg.clutter_triangles``, with their
+    simplification error (``hausdorff_m``, ``rms_m`` [m]) as the third item (None for boxes)."""
     from scenekit.scan.o3d import import_open3d
 
     o3d = import_open3d()
@@ -423,9 +432,10 @@ def _clutter_boxes(
     labels = np.asarray(cloud.cluster_dbscan(eps=cfg.clutter_eps_m, min_points=8))
     c, s = np.cos(-yaw), np.sin(-yaw)
     rot = np.array([[c, -s], [s, c]])
-    boxes: list[tuple[F64, I64]] = []
+    boxes: list[tuple[F64, I64, dict[str, float] | None]] = []
     for lab in range(int(labels.max()) + 1 if labels.size else 0):
-        pts = points[labels == lab]
+        sel = labels == lab
+        pts = points[sel]
         if len(pts) < cfg.clutter_min_points:
             continue
         lo_z, hi_z = float(pts[:, 2].min()), float(pts[:, 2].max())
@@ -437,6 +447,30 @@ def _clutter_boxes(
         lo, hi = np.percentile(xy, 1, axis=0), np.percentile(xy, 99, axis=0)
         if np.any(hi - lo < 0.05):
             continue
+        extent = max(float(np.max(hi - lo)), hi_z - lo_z)
+        poisson = cfg.clutter == "poisson" or (
+            cfg.clutter == "auto" and extent >= cfg.clutter_poisson_min_extent_m
+        )
+        if poisson and len(pts) >= cfg.clutter_poisson_min_points:
+            from scenekit.scan.clutter import poisson_clutter
+
+            mesh = poisson_clutter(
+                pts,
+                view_origins=None if origins is None else origins[sel],
+                depth=cfg.clutter_poisson_depth,
+                density_quantile=cfg.clutter_poisson_density_quantile,
+                budget=cfg.clutter_triangles,
+                seed=cfg.seed,
+            )
+            if mesh is not None:
+                info = {
+                    "triangles_before": float(mesh.triangles_before),
+                    "triangles": float(len(mesh.faces)),
+                    "hausdorff_m": mesh.hausdorff_m,
+                    "rms_m": mesh.rms_m,
+                }
+                boxes.append((mesh.vertices, mesh.faces, info))
+                continue
         centre = rot.T @ ((lo + hi) / 2)
         half = (hi - lo) / 2
         v, f = box_mesh(
@@ -444,7 +478,7 @@ def _clutter_boxes(
             (centre[0] + half[0], centre[1] + half[1], min(hi_z, ceiling_z)),
             yaw=yaw,
         )
-        boxes.append((v, f))
+        boxes.append((v, f, None))
     return boxes
 
 
@@ -586,9 +620,19 @@ def extract_structure(
         rest &= ~((dist < 0.5 * w.thickness + m) & (u > w.u0 - m) & (u < w.u1 + m))
     inside = points[:, :2] @ axes.T
     rest &= np.all((inside > lo + 0.05) & (inside < hi - 0.05), axis=1)
-    boxes = _clutter_boxes(points[rest], cfg, yaw, floor_z, ceiling_z)
-    for i, (v, f) in enumerate(boxes):
+    boxes = _clutter_boxes(
+        points[rest],
+        cfg,
+        yaw,
+        floor_z,
+        ceiling_z,
+        None if view_origins is None else view_origins[rest],
+    )
+    clutter_meshes: dict[str, dict[str, float]] = {}
+    for i, (v, f, info) in enumerate(boxes):
         objects[f"furniture_{i:03d}"] = ("furniture", v, f)
+        if info is not None:
+            clutter_meshes[f"furniture_{i:03d}"] = info
     return Structure(
         objects=objects,
         walls=walls_sorted,
@@ -599,4 +643,5 @@ def extract_structure(
         yaw_deg=float(np.degrees(yaw)),
         planes=len(planes),
         clutter_points=int(rest.sum()),
+        clutter_meshes=clutter_meshes,
     )
