@@ -24,7 +24,6 @@ import hashlib
 import json
 import shutil
 import time
-import tomllib
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -37,6 +36,7 @@ from scenekit.errors import ConfigError, OutputExistsError, ScenekitError
 from scenekit.materials.checkers.base import CheckerConfig
 from scenekit.rt.config import SimulationConfig
 from scenekit.scan.config import ReconstructConfig
+from scenekit.tomlfile import load_config_mapping
 
 __all__ = [
     "STAGES",
@@ -160,31 +160,7 @@ class PipelineConfig(_Section):
 
 def _read_doc(path: Path) -> dict[str, Any]:
     """A TOML/YAML/JSON file as a mapping; ConfigError naming the file otherwise."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"cannot read config: {exc.strerror or exc}", path=path) from None
-    suffix = path.suffix.lower()
-    try:
-        if suffix == ".toml":
-            data: Any = tomllib.loads(text)
-        elif suffix in (".yaml", ".yml"):
-            import yaml
-
-            data = yaml.safe_load(text)
-        elif suffix == ".json":
-            data = json.loads(text)
-        else:
-            raise ConfigError(
-                f"unknown config format {suffix!r}", path=path, hint="use .toml, .yaml or .json"
-            )
-    except ConfigError:
-        raise
-    except Exception as exc:  # tomllib / yaml / json syntax errors
-        raise ConfigError(f"cannot parse config: {exc}".splitlines()[0], path=path) from None
-    if not isinstance(data, dict):
-        raise ConfigError("the config must be a table/mapping at the top level", path=path)
-    return data
+    return load_config_mapping(path)
 
 
 def _known(model: type[BaseModel], loc: tuple[Any, ...]) -> list[str]:

@@ -1,4 +1,4 @@
-"""Read small TOML data files (tables, rules, configs) with one-line, positioned errors."""
+"""Read small data and config files (TOML, also YAML/JSON configs) with one-line errors."""
 
 from __future__ import annotations
 
@@ -62,3 +62,36 @@ def load_toml(
 ) -> dict[str, Any]:
     """Read and parse a TOML file (see :func:`read_limited_text` and :func:`parse_toml`)."""
     return parse_toml(read_limited_text(path, what, error, max_bytes), path, error)
+
+
+def load_config_mapping(path: Path) -> dict[str, Any]:
+    """A ``.toml``, ``.yaml``/``.yml`` or ``.json`` config file as a mapping (ConfigError otherwise)."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".toml", ".yaml", ".yml", ".json"):
+        raise ConfigError(
+            f"unknown config format {suffix!r}", path=path, hint="use .toml, .yaml or .json"
+        )
+    text = read_limited_text(path, "config file")
+    if suffix == ".toml":
+        return parse_toml(text, path)
+    try:
+        if suffix == ".json":
+            import json
+
+            data: Any = json.loads(text)
+        else:
+            try:
+                import yaml
+            except ImportError:
+                raise ConfigError(
+                    "YAML configs need PyYAML", path=path, hint="pip install pyyaml, or use TOML"
+                ) from None
+            data = yaml.safe_load(text)
+    except ConfigError:
+        raise
+    except Exception as exc:  # json / yaml syntax errors
+        raise ConfigError(f"cannot parse config: {exc}".splitlines()[0], path=path) from None
+    if not isinstance(data, dict):
+        raise ConfigError("the config must be a table/mapping at the top level", path=path)
+    return data

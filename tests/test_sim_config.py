@@ -58,7 +58,7 @@ def test_samples_load_as_toml_and_yaml(tmp_path: Path) -> None:
     cfg = load_config(yml)
     assert cfg.frequency_hz == 28e9 and len(cfg.receivers[0].positions()) == 3 * 2
     (tmp_path / "bad.toml").write_text("frequency_hz = \n")
-    with pytest.raises(ConfigError, match="cannot parse"):
+    with pytest.raises(ConfigError, match=r"bad\.toml:1:\d+: malformed TOML"):
         load_config(tmp_path / "bad.toml")
 
 

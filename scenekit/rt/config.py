@@ -11,7 +11,6 @@ import difflib
 import hashlib
 import json
 import math
-import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -29,6 +28,7 @@ from pydantic import (
 
 from scenekit.errors import ConfigError
 from scenekit.rt.sensors_config import ObstaclesConfig, SensorsConfig
+from scenekit.tomlfile import load_config_mapping
 
 __all__ = [
     "AntennaArrayConfig",
@@ -497,34 +497,7 @@ def parse_config(data: dict[str, Any], source: str = "<config>") -> SimulationCo
 def load_config(path: Path) -> SimulationConfig:
     """Read a ``.toml``, ``.yaml`` / ``.yml`` or ``.json`` config file."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"cannot read config: {exc.strerror}", path=path) from None
-    suffix = path.suffix.lower()
-    try:
-        if suffix == ".toml":
-            data: Any = tomllib.loads(text)
-        elif suffix in (".yaml", ".yml"):
-            try:
-                import yaml
-            except ImportError:
-                raise ConfigError(
-                    "YAML configs need PyYAML", path=path, hint="pip install pyyaml, or use TOML"
-                ) from None
-            data = yaml.safe_load(text)
-        elif suffix == ".json":
-            data = json.loads(text)
-        else:
-            raise ConfigError(
-                f"unknown config format {suffix!r}", path=path, hint="use .toml, .yaml or .json"
-            )
-    except ConfigError:
-        raise
-    except Exception as exc:  # tomllib / yaml / json syntax errors
-        raise ConfigError(f"cannot parse config: {exc}".splitlines()[0], path=path) from None
-    if not isinstance(data, dict):
-        raise ConfigError("the config must be a table/mapping at the top level", path=path)
+    data = load_config_mapping(path)
     cfg = parse_config(data, str(path))
     if cfg.beams.file is not None and not cfg.beams.file.is_absolute():
         cfg = cfg.model_copy(
