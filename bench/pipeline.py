@@ -1,6 +1,6 @@
 """Benchmark ``scenekit run`` end to end: wall time fresh and re-run, and twin fidelity.
 
-Runs ``python -m scenekit.cli.run run BUNDLE -c CONFIG -o OUT --json`` in a subprocess
+Runs ``python -m scenekit run BUNDLE -c CONFIG -o OUT --json`` in a subprocess
 pinned to two cores (``taskset -c 0,1`` when available), twice: fresh (every stage runs)
 and again with nothing changed (every stage up to date). Prints one JSON object: both wall
 times [s], per-stage seconds, and the fidelity metrics (path-gain RMSE / p95 [dB],
@@ -64,7 +64,7 @@ def _generated(rooms: int, root: Path) -> tuple[Path, Path]:
 
 
 def _run(bundle: Path, config: Path, out: Path) -> tuple[float, dict[str, Any]]:
-    cmd = [sys.executable, "-m", "scenekit.cli.run", "run", str(bundle)]
+    cmd = [sys.executable, "-m", "scenekit", "run", str(bundle)]
     cmd += ["-c", str(config), "-o", str(out), "--json"]
     if shutil.which("taskset"):
         cmd = ["taskset", "-c", "0,1", *cmd]

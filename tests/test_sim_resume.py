@@ -81,7 +81,7 @@ def test_sigkill_then_resume_is_byte_identical(tmp_path: Path) -> None:
         [
             sys.executable,
             "-m",
-            "scenekit.cli.simulate",
+            "scenekit",
             "simulate",
             str(scene),
             "-c",

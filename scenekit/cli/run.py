@@ -178,18 +178,3 @@ def run_command(
 def register(app: typer.Typer) -> None:
     """Add the ``run`` command to ``app``."""
     app.command("run")(run_command)
-
-
-def _main() -> None:  # pragma: no cover - ``python -m scenekit.cli.run`` (bench, scripts)
-    app = typer.Typer(add_completion=False)
-    register(app)
-
-    @app.callback()
-    def _root() -> None:
-        """scenekit run (standalone)."""
-
-    app()
-
-
-if __name__ == "__main__":  # pragma: no cover
-    _main()

@@ -99,18 +99,3 @@ def simulate_command(
 def register(app: typer.Typer) -> None:
     """Add the ``simulate`` command to ``app``."""
     app.command("simulate")(simulate_command)
-
-
-def _main() -> None:  # pragma: no cover - ``python -m scenekit.cli.simulate`` (tests, scripts)
-    app = typer.Typer(add_completion=False)
-    register(app)
-
-    @app.callback()
-    def _root() -> None:
-        """scenekit simulate (standalone)."""
-
-    app()
-
-
-if __name__ == "__main__":  # pragma: no cover
-    _main()
