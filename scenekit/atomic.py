@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -78,3 +79,31 @@ def write_bytes_atomic(dest: Path | str, data: bytes) -> None:
 def write_text_atomic(dest: Path | str, text: str, encoding: str = "utf-8") -> None:
     """Write ``text`` to ``dest`` atomically (no newline translation)."""
     write_bytes_atomic(dest, text.encode(encoding))
+
+
+@contextlib.contextmanager
+def atomic_dir(dest: Path | str) -> Iterator[Path]:
+    """Yield an empty staging folder next to ``dest``; on a clean exit it becomes ``dest``.
+
+    Everything is flushed with one ``os.sync`` and published with ``os.replace``; an
+    existing ``dest`` is swapped out and removed only after the new folder is in place. On
+    an exception the staging folder is removed and ``dest`` is left as it was. Callers
+    decide beforehand whether ``dest`` may be replaced.
+    """
+    dest = Path(dest)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f".{dest.name}.staging-"))
+    try:
+        yield stage
+        os.sync()  # one flush for the whole staged folder before it is published
+        os.chmod(stage, 0o755)
+        old: Path | None = None
+        if dest.exists():
+            old = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f".{dest.name}.old-"))
+            os.replace(dest, old / "x")
+        os.replace(stage, dest)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise

@@ -16,6 +16,7 @@ from scenekit.convert import convert_xml
 from scenekit.errors import ConfigError
 from scenekit.rt.config import PlanarRadioMapConfig, SimulationConfig, parse_config
 from scenekit.rt.simulate import simulate
+from scenekit.scan.geometry import box_mesh
 from scenekit.scene.model import RadioMaterialSpec, Scene, SceneObject
 from scenekit.scene.scenedir import write_scene_dir
 
@@ -26,39 +27,7 @@ C = 299_792_458.0
 
 def box(lo: tuple[float, float, float], hi: tuple[float, float, float]) -> tuple[Any, Any]:
     """A closed axis-aligned box: 8 vertices, 12 outward triangles."""
-    x0, y0, z0 = lo
-    x1, y1, z1 = hi
-    v = np.array(
-        [
-            [x0, y0, z0],
-            [x1, y0, z0],
-            [x1, y1, z0],
-            [x0, y1, z0],
-            [x0, y0, z1],
-            [x1, y0, z1],
-            [x1, y1, z1],
-            [x0, y1, z1],
-        ],
-        dtype=np.float32,
-    )
-    f = np.array(
-        [
-            [0, 2, 1],
-            [0, 3, 2],
-            [4, 5, 6],
-            [4, 6, 7],
-            [0, 1, 5],
-            [0, 5, 4],
-            [1, 2, 6],
-            [1, 6, 5],
-            [2, 3, 7],
-            [2, 7, 6],
-            [3, 0, 4],
-            [3, 4, 7],
-        ],
-        dtype=np.int64,
-    )
-    return v, f
+    return box_mesh(lo, hi)
 
 
 def tiny_scene_dir(out: Path) -> Path:

@@ -17,9 +17,6 @@ from __future__ import annotations
 import csv
 import io
 import math
-import os
-import shutil
-import tempfile
 import tomllib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -29,6 +26,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from scenekit.atomic import atomic_dir
 from scenekit.errors import OutputExistsError, ScenekitError
 
 __all__ = [
@@ -598,9 +596,7 @@ def write_bundle(
             raise OutputExistsError(f"{out} already exists", hint="pass --force to replace it")
     if scan_format not in ("npz", "ply", "pcd", "bin"):
         raise BundleError(f"unsupported scan format {scan_format!r}", hint="npz, ply, pcd or bin")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.staging-"))
-    try:
+    with atomic_dir(out) as stage:
         (stage / "scans").mkdir()
         rows = [",".join(SCANS_HEADER)]
         for i, (stamp, scan) in enumerate(scans):
@@ -622,15 +618,3 @@ def write_bundle(
         )
         if extra is not None:
             extra(stage)
-        os.sync()
-        os.chmod(stage, 0o755)
-        old: Path | None = None
-        if out.exists():
-            old = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.old-"))
-            os.replace(out, old / "x")
-        os.replace(stage, out)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-    except BaseException:
-        shutil.rmtree(stage, ignore_errors=True)
-        raise

@@ -8,9 +8,7 @@ it with ``merge_shapes=False`` and keeps every object name.
 from __future__ import annotations
 
 import json
-import os
 import shutil
-import tempfile
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
@@ -18,6 +16,7 @@ from lxml import etree
 from pydantic import ValidationError
 
 from scenekit import __version__
+from scenekit.atomic import atomic_dir
 from scenekit.errors import OutputExistsError, SceneFormatError
 from scenekit.scene.mesh_io import Faces, Vertices, read_ply_header, write_ply
 from scenekit.scene.mitsuba_xml import legacy_itu_type, material_name
@@ -149,9 +148,7 @@ def write_scene_dir(
         if any(out.iterdir()) and not overwrite:
             raise OutputExistsError(f"{out} already exists", hint="pass --force to replace it")
     xml = scene_xml_bytes(scene)  # before any file is touched: fails on missing materials
-    out.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.staging-"))
-    try:
+    with atomic_dir(out) as stage:
         (stage / MESH_DIR).mkdir()
         for obj in scene.objects:
             rel = Path(obj.mesh)
@@ -170,18 +167,6 @@ def write_scene_dir(
                 progress()
         (stage / SCENE_XML).write_bytes(xml)
         (stage / SCENE_JSON).write_bytes(scene_json_bytes(scene))
-        os.sync()  # one flush for the whole staged folder before it is published
-        os.chmod(stage, 0o755)
-        old: Path | None = None
-        if out.exists():
-            old = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.old-"))
-            os.replace(out, old / "x")
-        os.replace(stage, out)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-    except BaseException:
-        shutil.rmtree(stage, ignore_errors=True)
-        raise
 
 
 def read_scene_dir(path: Path) -> Scene:
