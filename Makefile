@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= out/demo
 
-.PHONY: install demo demo-core test check bench clean
+.PHONY: install demo demo-core test test-stress check bench clean
 
 install: $(STAMP)
 
@@ -33,6 +33,18 @@ demo-core: install
 test: install
 	$(BIN)/python -m pytest -q
 	$(MAKE) --no-print-directory check
+
+## Flake check, not part of `make test`: the reconstruction and crash/resume tests 5 times each
+## with OMP_NUM_THREADS=1 and 2 while two busy-loop processes load both cores (about 15 min).
+STRESS_TESTS := tests/scan/test_reconstruct.py tests/test_sim_resume.py
+test-stress: install
+	@$(BIN)/python -c "while True: pass" & h1=$$!; \
+	$(BIN)/python -c "while True: pass" & h2=$$!; \
+	trap 'kill $$h1 $$h2 2>/dev/null' EXIT INT TERM; \
+	for n in 1 2; do for i in 1 2 3 4 5; do \
+		echo "== test-stress: OMP_NUM_THREADS=$$n, run $$i of 5, 2 CPU hogs beside it"; \
+		OMP_NUM_THREADS=$$n $(BIN)/python -m pytest -q -p no:randomly -x $(STRESS_TESTS) || exit 1; \
+	done; done; echo "test-stress: 10 of 10 runs green"
 
 check: install
 	$(BIN)/ruff check scenekit tests bench

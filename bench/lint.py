@@ -7,6 +7,10 @@ Lints each bundled Sionna RT example scene (munich has 2,367 shapes) and a gener
 * ``headers``: ``--no-mesh-data`` (mesh files opened for their header only);
 * ``xml``: the mesh family off (``--ignore SK4``): the XML-only rules.
 
+Then the hostile files of ``tests/lint/test_hostile.py`` (entity bomb, deep nesting, an 11 MiB
+text node, binary garbage, UTF-16): how long lint takes to refuse each, as a ratio to linting
+the clean ``simple_street_canyon`` scene in the same run (the tests assert only the findings).
+
 ``ratio`` is lint time divided by the time lxml takes to parse the same bytes with the
 same safe parser, both measured in this run (best of ``--repeat``). The mesh cache is
 cleared before every lint, so each measurement reads the mesh files again (the OS page
@@ -73,6 +77,31 @@ def generated_scene(folder: Path, n: int = 20_000) -> Path:
     return path
 
 
+def hostile_files(folder: Path) -> dict[str, Path]:
+    """The hostile inputs the lint tests refuse, written to ``folder``."""
+    ents = '<!ENTITY lol "lol">' + "".join(
+        f'<!ENTITY lol{i} "{"&lol{};".format(i - 1 if i > 1 else "") * 10}">' for i in range(1, 10)
+    )
+    depth = 100_000
+    files: dict[str, bytes] = {
+        "billion laughs": (
+            f'<?xml version="1.0"?><!DOCTYPE scene [{ents}]><scene version="2.1.0">&lol9;</scene>'
+        ).encode(),
+        "deep nesting (1e5)": (
+            '<scene version="2.1.0">' + "<a>" * depth + "</a>" * depth + "</scene>"
+        ).encode(),
+        "11 MiB text node": b'<scene version="2.1.0"><a>' + b"x" * (11 * 2**20) + b"</a></scene>",
+        "binary garbage": np.random.default_rng(0).bytes(4096),
+        "utf-16": '<scene version="2.1.0"/>'.encode("utf-16"),
+    }
+    out = {}
+    for i, (name, data) in enumerate(files.items()):
+        path = folder / f"hostile_{i}.xml"
+        path.write_bytes(data)
+        out[name] = path
+    return out
+
+
 def sionna_scenes() -> list[Path]:
     spec = importlib.util.find_spec("sionna")
     if spec is None or not spec.submodule_search_locations:
@@ -130,6 +159,17 @@ def main() -> int:
                 t = best(once, args.repeat)
                 row += f" {t * 1e3:10.1f} {shapes / t:9.0f} {t / parse:6.1f}"
             print(row, flush=True)
+
+        full = modes["full"]
+        clean = [p for p in sionna_scenes() if p.stem == "simple_street_canyon"]
+        if clean:
+            base = best(lambda: lint_file(clean[0], full), args.repeat)
+            print(
+                f"\n{'hostile file':32s} {'lint ms':>9s} {'x clean':>8s}   (clean: {base * 1e3:.1f} ms)"
+            )
+            for name, path in hostile_files(Path(tmp)).items():
+                t = best(lambda path=path: lint_file(path, full), args.repeat)
+                print(f"{name:32s} {t * 1e3:9.1f} {t / base:8.2f}", flush=True)
     return 0
 
 

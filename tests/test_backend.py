@@ -98,10 +98,19 @@ def test_search_picks_newest_usable(tmp_path: Path) -> None:
 
 
 def test_find_libllvm_finds_the_wheel() -> None:
+    import importlib.metadata
+    import re
+
     path, version = find_libllvm()
     assert path.parent == VENV_LIB.resolve()
-    assert version.split(".")[0] == "23"
     assert path.is_file()
+    # The range pyproject declares, not one release: the wheel found is the one installed.
+    declared = (Path(__file__).parents[1] / "pyproject.toml").read_text(encoding="utf-8")
+    floor = re.search(r'"karellen-llvm-core>=(\d+)', declared)
+    assert floor is not None and int(floor.group(1)) == backend.MIN_LLVM_MAJOR
+    assert int(version.split(".")[0]) >= backend.MIN_LLVM_MAJOR
+    wheel = importlib.metadata.version("karellen-llvm-core")
+    assert version.split(".")[0] == wheel.split(".")[0], (version, wheel)
 
 
 @needs_llvm15

@@ -331,9 +331,9 @@ def test_slow_answer_past_timeout(
 ) -> None:
     server = chat_server(lambda body, i: Reply(body=completion(good_answer(body)), delay_s=3.0))
     out = tmp_path / "out"
-    t0 = time.monotonic()
+    # No wall-clock bound (a loaded CI box stretches any): the report's "timeout" kinds and
+    # the 4 requests (2 classes x 2 attempts) show the client gave up rather than waited.
     code, report, _ = run_check(server, scene_dir, out, "--timeout", "0.2", "--retries", "1")
-    assert time.monotonic() - t0 < 3.0
     assert code == 0
     assert list(read_scene_dir(out).objects) == list(make_scene().objects)
     assert kinds(report) == ["timeout", "timeout"]
@@ -365,7 +365,8 @@ def test_429_with_retry_after(
     assert list(read_scene_dir(out).objects) == expected(GOOD_CHANGES)
     assert report["problems"] == [] and report["requests"] == 2
     assert len(server.requests) == 3
-    assert times[1] - times[0] >= 0.95  # waited as asked, not the 1 s default backoff by luck
+    # a lower bound only (load can only lengthen it): waited as asked, not a shorter backoff
+    assert times[1] - times[0] >= 0.95
     assert_clean(out, rt)
 
 
@@ -378,9 +379,8 @@ def test_429_retry_after_beyond_budget_gives_up_at_once(
         )
     )
     out = tmp_path / "out"
-    t0 = time.monotonic()
     code, report, _ = run_check(server, scene_dir, out, "--strict")
-    assert time.monotonic() - t0 < 2.0
+    assert len(server.requests) == 2  # one per batch, no retry: it did not wait out the 120 s
     assert code == 1
     assert list(read_scene_dir(out).objects) == list(make_scene().objects)
     assert kinds(report) == ["rate-limit", "rate-limit"]

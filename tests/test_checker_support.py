@@ -11,7 +11,6 @@ import contextlib
 import json
 import re
 import threading
-import time
 import urllib.request
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -307,10 +306,8 @@ def test_fake_server_speaks_chat_completions(chat_server: Callable[[Script], Cha
         method="POST",
     )
     opener = urllib.request.build_opener(urllib.request.ProxyHandler({}))
-    t0 = time.monotonic()
-    with opener.open(req, timeout=2) as resp:
+    with opener.open(req, timeout=30) as resp:  # a hung server fails here, however loaded
         doc = json.loads(resp.read())
-    assert time.monotonic() - t0 < 2
     assert doc["object"] == "chat.completion"
     assert doc["choices"][0]["message"]["content"] == '{"classes": []}'
     assert server.requests == [{"model": "m", "messages": [{"role": "user", "content": "hi"}]}]

@@ -4,11 +4,9 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import h5py
@@ -20,6 +18,29 @@ from scenekit.cli.simulate import register
 from .test_sim_sionna import tiny_scene_dir
 
 N_RX = 12
+KILL_AT = 4  # the child SIGKILLs itself while writing this shard (0-based)
+
+KILL_CHILD = """
+import os, signal, sys
+import scenekit.rt.simulate as sim
+from scenekit.cli.main import app
+
+kill_at, written = int(sys.argv[1]), 0
+real_write = sim.write_fields
+
+
+def write_then_die(h5, fields, level=4):
+    global written
+    real_write(h5, fields, level)
+    if written == kill_at:
+        h5.flush()
+        os.kill(os.getpid(), signal.SIGKILL)
+    written += 1
+
+
+sim.write_fields = write_then_die
+app(sys.argv[2:], prog_name="scenekit")
+"""
 
 
 def _app() -> typer.Typer:
@@ -77,11 +98,15 @@ def test_sigkill_then_resume_is_byte_identical(tmp_path: Path) -> None:
     assert again.exit_code == 2 and "already exists" in again.stderr and "--resume" in again.stderr
 
     run = tmp_path / "run"
-    proc = subprocess.Popen(
+    # SIGKILL at a deterministic point, not after a sleep: the child kills itself while shard
+    # KILL_AT is written to its temporary file, so shards 0..KILL_AT-1 are published and one
+    # is half done, however fast or loaded the machine is.
+    proc = subprocess.run(
         [
             sys.executable,
-            "-m",
-            "scenekit",
+            "-c",
+            KILL_CHILD,
+            str(KILL_AT),
             "simulate",
             str(scene),
             "-c",
@@ -91,16 +116,14 @@ def test_sigkill_then_resume_is_byte_identical(tmp_path: Path) -> None:
         ],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
+        timeout=600,
+        check=False,
     )
-    first = run / "shards" / "samples-00000.h5"
-    deadline = time.monotonic() + 120
-    while not first.exists() and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.005)
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
+    assert proc.returncode == -signal.SIGKILL
     assert not (run / "manifest.csv").exists()  # nothing points at a partial shard
     done = sorted((run / "shards").glob("samples-*.h5"))
-    assert 1 <= len(done) < N_RX
+    assert [p.name for p in done] == [f"samples-{k:05d}.h5" for k in range(KILL_AT)]
+    assert list((run / "shards").glob(".*"))  # the half-written shard, under a temporary name
     for path in done:  # whatever has its final name is complete
         with h5py.File(path, "r") as h5:
             assert h5["paths/a"].shape[0] == 1

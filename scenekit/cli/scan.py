@@ -126,6 +126,14 @@ def reconstruct(
     force: Annotated[
         bool, typer.Option("--force", help="Replace OUT if it is a scene dir.")
     ] = False,
+    threads: Annotated[
+        int | None,
+        typer.Option(
+            "--threads",
+            min=1,
+            help="Cap Open3D's worker threads (default: all cores). The output is the same bytes for any value.",
+        ),
+    ] = None,
 ) -> None:
     """Turn a scan bundle into a named, material-ready scene dir.
 
@@ -142,7 +150,9 @@ def reconstruct(
     console = err_console()
     try:
         cfg = load_config(config)
-        result = run(bundle, out, cfg, report=report, overwrite=force, progress=progress_bar)
+        result = run(
+            bundle, out, cfg, report=report, overwrite=force, progress=progress_bar, threads=threads
+        )
     except ScenekitError as exc:
         raise fail(exc) from None
     rep = result.report

@@ -105,7 +105,10 @@ def poisson_clutter(
     pcd.normals = o3d.utility.Vector3dVector(n)
     with o3d.utility.VerbosityContextManager(o3d.utility.VerbosityLevel.Error):
         mesh, dens = o3d.geometry.TriangleMesh.create_from_point_cloud_poisson(
-            pcd, depth=depth, linear_fit=True
+            pcd,
+            depth=depth,
+            linear_fit=True,
+            n_threads=1,  # threaded Poisson varies run to run
         )
     dens = np.asarray(dens)
     if len(dens) == 0:

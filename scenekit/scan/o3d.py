@@ -13,11 +13,13 @@ import importlib
 import importlib.metadata
 import sys
 import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from types import ModuleType
 
 from scenekit.errors import BackendError
 
-__all__ = ["import_open3d", "libusb_source", "open3d_version"]
+__all__ = ["import_open3d", "libusb_source", "open3d_threads", "open3d_version", "serial_open3d"]
 
 _LIBUSB_SONAME = "libusb-1.0.so.0"
 _LIBUSB_FIX = "pip install libusb-package (or apt-get install libusb-1.0-0)"
@@ -83,3 +85,37 @@ def open3d_version() -> str | None:
         except importlib.metadata.PackageNotFoundError:
             continue
     return None
+
+
+@contextmanager
+def open3d_threads(n: int | None) -> Iterator[ModuleType]:
+    """Cap Open3D's worker threads (TBB) at ``n`` inside the block; None leaves them as they are.
+
+    ``OMP_NUM_THREADS`` does not reach Open3D 0.20, which parallelises with TBB; this does.
+    """
+    o3d = import_open3d()
+    if n is None:
+        yield o3d
+        return
+    if n < 1:
+        raise ValueError(f"thread count must be >= 1, got {n}")
+    before = int(o3d.utility.get_max_threads())
+    o3d.utility.set_max_threads(int(n))
+    try:
+        yield o3d
+    finally:
+        o3d.utility.set_max_threads(before)
+
+
+@contextmanager
+def serial_open3d() -> Iterator[ModuleType]:
+    """Run the Open3D calls inside on one thread, so their results do not depend on timing.
+
+    Open3D 0.20 parallelises with TBB, whose reductions (the ICP/GICP normal equations, the
+    correspondence lists) combine partial sums in whatever order the worker threads finish:
+    the same input gives transforms that differ in the last bits from run to run, and more
+    under load. Per-point work (normals, covariances, neighbour searches) is order-free and
+    stays parallel outside this block. Poisson has its own ``n_threads``, which callers set to 1.
+    """
+    with open3d_threads(1) as o3d:
+        yield o3d

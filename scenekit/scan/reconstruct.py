@@ -16,7 +16,7 @@ from scenekit.scan.align import Alignment, GlobalCloud, align_bundle, map_points
 from scenekit.scan.bundle import Bundle, read_bundle
 from scenekit.scan.config import CleanConfig, ReconstructConfig, StructureConfig
 from scenekit.scan.geometry import F64, I64, transform_points
-from scenekit.scan.structure import Structure, extract_structure
+from scenekit.scan.structure import Structure, extract_structure, ransac_plane
 
 __all__ = ["ReconstructResult", "clean_cloud", "reconstruct", "remove_dynamic", "voxel_average"]
 
@@ -71,15 +71,13 @@ def floor_levelling(points: F64, cfg: StructureConfig) -> F64 | None:
         return None
     o3d.utility.random.seed(cfg.seed)
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(low))
-    model, inliers = cloud.segment_plane(
-        distance_threshold=cfg.ransac_distance_m, ransac_n=3, num_iterations=cfg.ransac_iterations
-    )
-    n = np.asarray(model[:3], dtype=np.float64)
+    model, inliers = ransac_plane(cloud, cfg.ransac_distance_m, cfg.ransac_iterations)
+    n = model[:3].copy()
     n = n / np.linalg.norm(n)
     if n[2] < 0:
         n = -n
     # refine by least squares on the inliers
-    sel = low[np.asarray(inliers, dtype=np.int64)]
+    sel = low[inliers]
     centred = sel - sel.mean(axis=0)
     n_ls = np.linalg.svd(centred, full_matrices=False)[2][2]
     n = n_ls if n_ls[2] > 0 else -n_ls
@@ -313,12 +311,31 @@ def reconstruct(
     report: bool = False,
     overwrite: bool = False,
     progress: ProgressFactory | None = None,
+    threads: int | None = None,
 ) -> ReconstructResult:
     """Run every stage and write the scene dir ``out`` (+ ``trajectory.csv``, report files).
 
     ``trajectory.csv`` and, with ``report``, ``report.json`` and ``plan.png`` are written
-    into ``out`` next to ``scene.xml`` after the scene dir itself is in place.
+    into ``out`` next to ``scene.xml`` after the scene dir itself is in place. ``threads``
+    caps Open3D's worker threads (None: all cores); the output bytes do not depend on it.
     """
+    from scenekit.scan.o3d import open3d_threads
+
+    with open3d_threads(threads):
+        return _reconstruct(
+            bundle_path, out, cfg, report=report, overwrite=overwrite, progress=progress
+        )
+
+
+def _reconstruct(
+    bundle_path: Path,
+    out: Path,
+    cfg: ReconstructConfig | None,
+    *,
+    report: bool,
+    overwrite: bool,
+    progress: ProgressFactory | None,
+) -> ReconstructResult:
     from scenekit.atomic import write_text_atomic
     from scenekit.errors import OutputExistsError
     from scenekit.scan.export import write_named_scene

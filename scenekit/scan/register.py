@@ -59,9 +59,10 @@ def register(
 
     One stage per entry of ``factors``: correspondences within ``factor * voxel`` [m],
     coarse to fine. Normals (point-to-plane) or covariances (GICP) are estimated
-    from neighbours within ``3 * voxel`` when missing.
+    from neighbours within ``3 * voxel`` when missing. The ICP iterations run on one thread
+    (:func:`serial_open3d`): bit-identical transforms whatever the thread count or load.
     """
-    from scenekit.scan.o3d import import_open3d
+    from scenekit.scan.o3d import import_open3d, serial_open3d
 
     o3d = import_open3d()
     reg = o3d.pipelines.registration
@@ -76,29 +77,30 @@ def register(
             )
     transform = np.asarray(init, dtype=np.float64)
     result: Any = None
-    for factor in factors:
-        criteria = reg.ICPConvergenceCriteria(
-            relative_fitness=1e-7, relative_rmse=1e-7, max_iteration=max_iterations
-        )
-        if method == "gicp":
-            result = reg.registration_generalized_icp(
-                source,
-                target,
-                factor * voxel,
-                transform,
-                reg.TransformationEstimationForGeneralizedICP(),
-                criteria,
+    with serial_open3d():  # threaded reductions are order-dependent (see serial_open3d)
+        for factor in factors:
+            criteria = reg.ICPConvergenceCriteria(
+                relative_fitness=1e-7, relative_rmse=1e-7, max_iteration=max_iterations
             )
-        else:
-            result = reg.registration_icp(
-                source,
-                target,
-                factor * voxel,
-                transform,
-                reg.TransformationEstimationPointToPlane(),
-                criteria,
-            )
-        transform = np.asarray(result.transformation, dtype=np.float64)
+            if method == "gicp":
+                result = reg.registration_generalized_icp(
+                    source,
+                    target,
+                    factor * voxel,
+                    transform,
+                    reg.TransformationEstimationForGeneralizedICP(),
+                    criteria,
+                )
+            else:
+                result = reg.registration_icp(
+                    source,
+                    target,
+                    factor * voxel,
+                    transform,
+                    reg.TransformationEstimationPointToPlane(),
+                    criteria,
+                )
+            transform = np.asarray(result.transformation, dtype=np.float64)
     return RegistrationResult(
         transform=transform, fitness=float(result.fitness), rmse=float(result.inlier_rmse)
     )

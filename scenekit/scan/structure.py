@@ -19,6 +19,7 @@ Steps (thresholds in :class:`~scenekit.scan.config.StructureConfig`):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -102,6 +103,22 @@ def _horizontal(v: F64) -> F64:
     return result
 
 
+def ransac_plane(cloud: Any, distance_m: float, iterations: int) -> tuple[F64, I64]:
+    """Open3D's RANSAC plane ``(a, b, c, d)`` and inlier indices, run on one thread.
+
+    Threaded, Open3D hands random samples to iterations and stops early in the order its
+    threads happen to run, so even a seeded run (``o3d.utility.random.seed``) picks another
+    plane with another thread count or load. On one thread the seed decides alone.
+    """
+    from scenekit.scan.o3d import serial_open3d
+
+    with serial_open3d():
+        model, inliers = cloud.segment_plane(
+            distance_threshold=distance_m, ransac_n=3, num_iterations=iterations
+        )
+    return np.asarray(model, dtype=np.float64), np.asarray(inliers, dtype=np.int64)
+
+
 def _ransac_planes(
     points: F64, cfg: StructureConfig
 ) -> list[tuple[F64, float, npt.NDArray[np.int64]]]:
@@ -119,12 +136,7 @@ def _ransac_planes(
     failures = 0
     while len(remaining) >= cfg.min_plane_points and len(out) < cfg.max_planes and failures < 5:
         cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points[remaining]))
-        model, inliers = cloud.segment_plane(
-            distance_threshold=cfg.ransac_distance_m,
-            ransac_n=3,
-            num_iterations=cfg.ransac_iterations,
-        )
-        inl = np.asarray(inliers, dtype=np.int64)
+        model, inl = ransac_plane(cloud, cfg.ransac_distance_m, cfg.ransac_iterations)
         a, b, c, d = (float(x) for x in model)
         n = np.array([a, b, c])
         scale = float(np.linalg.norm(n))
@@ -377,7 +389,8 @@ def _openings(
             min(z1, z0 + sz.stop * g),
         )
         # sub-cell edges: the extreme crossings of see-through rays near the cell box
-        near = (cu > rect.u0 - g) & (cu < rect.u1 + g) & (cz > rect.z0 - g) & (cz < rect.z1 + g)
+        m = 3 * g  # cells at the edge may lack the votes to be open: look 3 cells beyond
+        near = (cu > rect.u0 - m) & (cu < rect.u1 + m) & (cz > rect.z0 - m) & (cz < rect.z1 + m)
         if near.sum() >= 20:
             lo_u, hi_u = np.percentile(cu[near], [0.2, 99.8])
             lo_z, hi_z = np.percentile(cz[near], [0.2, 99.8])

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import socket
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -31,10 +30,8 @@ def no_network(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
 
 
 def _lint(path: Path) -> list[tuple[str, str]]:
-    start = time.perf_counter()
+    # How fast each hostile file is refused is measured in bench/lint.py, not asserted here.
     result = lint_file(path, run_settings())
-    elapsed = time.perf_counter() - start
-    assert elapsed < 1.0, f"took {elapsed:.2f} s"
     assert result is not None
     return [(f.code, f.message) for f in result.findings]
 

@@ -29,6 +29,14 @@ def _eval(result: ReconstructResult) -> dict[str, object]:
     return ev
 
 
+# Margins (bench/spread.py, this bundle's config over simulation seeds 0-9, and the test's own
+# bundle over RANSAC seeds 0-7): ATE 1.1-1.7 mm (limit 20 mm); F@5cm 1.000 on all (limit
+# 0.95); class areas within 0.9 % (limit 5 %); openings precision = recall = 1 on all 18; worst
+# opening corner 42-97 mm over buildings (median 55 mm), 51.6-52.2 mm on this bundle (limit
+# 100 mm). Before openings looked 3 cells past their cell box, 4 of 5 RANSAC seeds put this
+# bundle's south window 12 cm off and 1 of 10 buildings lost a window.
+
+
 def test_geometry_matches_ground_truth(small_scene: tuple[Path, ReconstructResult]) -> None:
     _, result = small_scene
     ev = _eval(result)
@@ -199,24 +207,26 @@ def test_cli_simulate_and_reconstruct_errors(tmp_path: Path) -> None:
     assert res.exit_code == 2 and "already exists" in res.output
 
 
+@pytest.mark.parametrize("threads", [1, 16])
 def test_reconstruct_is_deterministic(
-    small_bundle: Path, small_scene: tuple[Path, ReconstructResult], tmp_path: Path
+    small_bundle: Path, small_scene: tuple[Path, ReconstructResult], tmp_path: Path, threads: int
 ) -> None:
-    from scenekit.scene.mesh_io import read_mesh
+    """Same bytes as the fixture's run (all cores) with 1 and 16 Open3D threads.
 
+    Open3D's threaded ICP/GICP and Poisson reductions used to differ in the last bits from
+    run to run (``serial_open3d``); ``make test-stress`` repeats this under a CPU hog.
+    """
     first, _ = small_scene
     again = tmp_path / "again"
-    reconstruct(small_bundle, again)
+    reconstruct(small_bundle, again, threads=threads)
     assert (first / "trajectory.csv").read_bytes() == (again / "trajectory.csv").read_bytes()
     a, b = read_scene_dir(first), read_scene_dir(again)
     assert [(o.name, o.category, o.material) for o in a.objects] == [
         (o.name, o.category, o.material) for o in b.objects
     ]
-    for obj in a.objects:  # Open3D's threaded reductions may differ in the last bits
-        va, fa = read_mesh(first / obj.mesh)
-        vb, fb = read_mesh(again / obj.mesh)
-        np.testing.assert_array_equal(fa, fb)
-        np.testing.assert_allclose(va, vb, atol=1e-3)
+    for obj in a.objects:
+        assert (first / obj.mesh).read_bytes() == (again / obj.mesh).read_bytes(), obj.name
+    assert (first / "scene.xml").read_bytes() == (again / "scene.xml").read_bytes()
 
 
 def test_cli_simulate_config_file(tmp_path: Path) -> None:
