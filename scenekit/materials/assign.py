@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from scenekit.materials.itu import ItuTable
-from scenekit.materials.rules import NamingRules
+from scenekit.materials.rules import NamingRule, NamingRules
 from scenekit.scene.model import Provenance, RadioMaterialSpec, Scene, SceneObject
 
 PROTECTED = ("user", "checker")
@@ -23,6 +23,26 @@ class AssignResult:
     kept: list[str] = field(default_factory=list)  # protected decisions left alone
     unmatched: list[str] = field(default_factory=list)
     no_valid_material: list[tuple[str, str]] = field(default_factory=list)  # (object, rule id)
+
+
+def slab_thickness(obj: SceneObject, rule: NamingRule) -> tuple[float, str]:
+    """The slab thickness [m] an object gets from ``rule``, and why ("" when it is the rule's).
+
+    A thickness measured from both faces (``obj.evidence``) beats a default rule's typical
+    value; a user's rule says what it wants explicitly, so its thickness beats the measurement.
+    """
+    measured = obj.evidence.measured_thickness_m if obj.evidence else None
+    if measured is None:
+        return rule.thickness_m, ""
+    if not rule.is_default:
+        return rule.thickness_m, (
+            f"thickness {rule.thickness_m:g} m from the user rule "
+            f"(overrides the measured {measured:.3f} m)"
+        )
+    return round(measured, 4), (
+        f"thickness {measured:.3f} m measured from both faces "
+        f"(the rule's default {rule.thickness_m:g} m not used)"
+    )
 
 
 def assign_materials(
@@ -63,10 +83,11 @@ def assign_materials(
             objects.append(obj)
             continue
         old = obj.material
+        thickness, why = slab_thickness(obj, rule)
         spec = RadioMaterialSpec(
             kind="itu",
             itu_type=itu_type,
-            thickness_m=rule.thickness_m,
+            thickness_m=thickness,
             scattering_coefficient=old.scattering_coefficient if old else 0.0,
             xpd_coefficient=old.xpd_coefficient if old else 0.0,
         )
@@ -74,7 +95,8 @@ def assign_materials(
             decided_by="rule",
             rule=rule.id,
             detail=f"name matches /{match.pattern}/ ({Path(rule.source).name}); "
-            f"{itu_type} is the rule's first material valid at {frequency_hz / 1e9:g} GHz",
+            f"{itu_type} is the rule's first material valid at {frequency_hz / 1e9:g} GHz"
+            + (f"; {why}" if why else ""),
         )
         new = obj.model_copy(
             update={

@@ -130,6 +130,11 @@ class NamingRule:
     source: str
     """The file the rule came from."""
 
+    @property
+    def is_default(self) -> bool:
+        """Whether the rule comes from the packaged defaults (its thickness is a typical value)."""
+        return Path(self.source).resolve() == default_rules_path().resolve()
+
     def material_at(self, f_hz: float, table: ItuTable) -> str | None:
         """The first of ``materials`` defined at ``f_hz`` [Hz], or None if none is."""
         for name in self.materials:

@@ -115,6 +115,16 @@ def _mark(ok: bool | None, text: str) -> str:
     return f"{text} ({'met' if ok else 'missed'})"
 
 
+def _thickness_from(mat: dict[str, Any], evidence: dict[str, Any]) -> str:
+    """'measured' when the simulated slab is the thickness measured from both faces."""
+    t, m = mat.get("thickness_m"), evidence.get("thickness_m")
+    if t is None:
+        return ""
+    if evidence.get("both_faces") and m is not None and abs(float(t) - float(m)) < 5e-4:
+        return "measured"
+    return "rule" if m is None or not evidence.get("both_faces") else f"rule (measured {m:.3f})"
+
+
 def _materials(scene_json: Any) -> list[dict[str, Any]]:
     rows: list[dict[str, Any]] = []
     for o in (scene_json or {}).get("objects", []):
@@ -126,6 +136,7 @@ def _materials(scene_json: Any) -> list[dict[str, Any]]:
                 "category": o.get("category"),
                 "material": mat.get("itu_type") or mat.get("kind"),
                 "thickness_m": mat.get("thickness_m"),
+                "thickness_from": _thickness_from(mat, o.get("evidence") or {}),
                 "decided_by": prov.get("decided_by"),
                 "rule": prov.get("rule"),
             }
@@ -296,12 +307,21 @@ def build_report(
                     r["category"],
                     r["material"],
                     r["thickness_m"],
+                    r["thickness_from"],
                     r["decided_by"],
                     r["rule"],
                 ]
                 for r in materials
             ],
-            ["object", "category", "ITU material", "thickness [m]", "decided by", "rule"],
+            [
+                "object",
+                "category",
+                "ITU material",
+                "thickness [m]",
+                "thickness from",
+                "decided by",
+                "rule",
+            ],
         )
     )
 

@@ -108,11 +108,14 @@ def _wall_box(wall: Wall, rect: Rect, extend: float) -> tuple[F64, I64]:
     return box_mesh((lo[0], lo[1], rect.z0), (hi[0], hi[1], rect.z1))
 
 
-def make_building(rooms: int = 3, height: float = 2.6, furniture: bool = True) -> Building:
+def make_building(
+    rooms: int = 3, height: float = 2.6, furniture: bool = True, partition_m: float = 0.12
+) -> Building:
     """Rooms (4 m x 5 m) north of a 2 m corridor; a doorway from the corridor into each room.
 
-    Exterior walls are 0.2 m concrete, interior walls 0.12 m plaster. Each room has a window
-    in the north wall, the corridor one in the south wall.
+    Exterior walls are 0.2 m concrete, the corridor wall 0.12 m plaster, the partitions
+    between rooms ``partition_m`` [m]. Each room has a window in the north wall, the
+    corridor one in the south wall.
     """
     if not 1 <= rooms <= 8:
         raise ValueError("rooms must be 1..8")
@@ -153,7 +156,7 @@ def make_building(rooms: int = 3, height: float = 2.6, furniture: bool = True) -
         ),
     ]
     for i in range(1, rooms):
-        walls.append(Wall((4.0 * i, corridor), (0.0, 1.0), depth - corridor, 0.12, False))
+        walls.append(Wall((4.0 * i, corridor), (0.0, 1.0), depth - corridor, partition_m, False))
     b = Building(height=h, footprint=(0.0, 0.0, length, depth), walls=walls)
 
     # floor/ceiling slabs, outdoor ground (0.5 m below the floor: a raised ground floor)

@@ -9,7 +9,7 @@ import numpy as np
 
 from scenekit.errors import MaterialError
 from scenekit.scan.geometry import F64, I64
-from scenekit.scene.model import Scene, SceneObject
+from scenekit.scene.model import Evidence, Scene, SceneObject
 
 __all__ = ["named_scene", "write_named_scene"]
 
@@ -20,12 +20,13 @@ def named_scene(
     frequency_hz: float | None = None,
     generator: str = "scenekit reconstruct",
     source: str | None = None,
-    thickness_m: Mapping[str, tuple[float, str]] | None = None,
+    evidence: Mapping[str, Evidence] | None = None,
 ) -> Scene:
     """A Scene whose objects get their materials from the default naming rules.
 
-    ``thickness_m`` maps object names to (thickness [m], why) replacing the rule's slab
-    thickness (e.g. a wall thickness measured from both of its faces); the provenance says so.
+    ``evidence`` maps object names to what the reconstruction measured (a wall's thickness
+    from both of its faces); it is stored on the object, and the assignment uses a measured
+    thickness instead of the rule's typical one (``materials.assign.slab_thickness``).
 
     ``objects`` maps names such as ``wall_012`` to (category, vertices [m], faces). Every
     name must match a default rule (they all do for scenekit's own names); otherwise a
@@ -38,11 +39,14 @@ def named_scene(
     f_hz = DEFAULT_FREQUENCY_HZ if frequency_hz is None else frequency_hz
     table = load_itu_table()
     rules = load_naming_rules(table=table)
+    measured = evidence or {}
     scene = Scene(
         generator=generator,
         source=source,
         objects=tuple(
-            SceneObject(name=name, mesh=f"meshes/{name}.ply", category=cat)
+            SceneObject(
+                name=name, mesh=f"meshes/{name}.ply", category=cat, evidence=measured.get(name)
+            )
             for name, (cat, _, _) in objects.items()
         ),
     )
@@ -50,22 +54,7 @@ def named_scene(
     if result.unmatched or result.no_valid_material:
         bad = result.unmatched + [n for n, _ in result.no_valid_material]
         raise MaterialError(f"no naming rule gives a material to {', '.join(bad)}")
-    if not thickness_m:
-        return result.scene
-    objs = []
-    for obj in result.scene.objects:
-        if obj.name in thickness_m and obj.material is not None and obj.provenance is not None:
-            value, why = thickness_m[obj.name]
-            obj = obj.model_copy(
-                update={
-                    "material": obj.material.model_copy(update={"thickness_m": round(value, 4)}),
-                    "provenance": obj.provenance.model_copy(
-                        update={"detail": f"{obj.provenance.detail}; thickness {value:.3f} m {why}"}
-                    ),
-                }
-            )
-        objs.append(obj)
-    return result.scene.model_copy(update={"objects": tuple(objs)})
+    return result.scene
 
 
 def write_named_scene(
@@ -77,7 +66,7 @@ def write_named_scene(
     generator: str = "scenekit reconstruct",
     source: str | None = None,
     progress: Callable[[], None] | None = None,
-    thickness_m: Mapping[str, tuple[float, str]] | None = None,
+    evidence: Mapping[str, Evidence] | None = None,
 ) -> Scene:
     """Write ``objects`` as a scene dir through the core writer; return the Scene."""
     from scenekit.scene.scenedir import write_scene_dir
@@ -87,7 +76,7 @@ def write_named_scene(
         frequency_hz=frequency_hz,
         generator=generator,
         source=source,
-        thickness_m=thickness_m,
+        evidence=evidence,
     )
     meshes = {
         name: (np.asarray(v, dtype=np.float32), np.asarray(f, dtype=np.int64))

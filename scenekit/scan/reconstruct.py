@@ -17,6 +17,7 @@ from scenekit.scan.bundle import Bundle, read_bundle
 from scenekit.scan.config import CleanConfig, ReconstructConfig, StructureConfig
 from scenekit.scan.geometry import F64, I64, transform_points
 from scenekit.scan.structure import Structure, extract_structure, ransac_plane
+from scenekit.scene.model import Evidence
 
 __all__ = ["ReconstructResult", "clean_cloud", "reconstruct", "remove_dynamic", "voxel_average"]
 
@@ -402,20 +403,15 @@ def _reconstruct(
             done[0] += 1
             upd(done[0], len(objects))
 
-        thickness = {
-            name: (
-                w.thickness,
-                "measured from both faces"
-                if w.both_faces
-                else "(structure.default_wall_thickness_m: one face seen)",
-            )
+        evidence = {
+            name: Evidence(thickness_m=round(w.thickness, 4), both_faces=w.both_faces)
             for name, w in structure.wall_names.items()
             if name in objects
         }
         write_named_scene(
             objects,
             out,
-            thickness_m=thickness,
+            evidence=evidence,
             frequency_hz=cfg.frequency_hz,
             overwrite=overwrite,
             source=str(bundle_path),

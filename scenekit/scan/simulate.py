@@ -49,6 +49,9 @@ class SimConfig(BaseModel):
     seed: int = 0
     rooms: int = Field(3, ge=1, le=8, description="rooms along the corridor")
     furniture: bool = True
+    partition_m: float = Field(
+        0.12, ge=0.05, le=0.5, description="thickness of the walls between rooms [m]"
+    )
     speed_m_s: float = Field(0.6, gt=0, description="walking speed [m/s]")
     yaw_rate_deg_s: float = Field(60.0, gt=0, description="turn-in-place rate [deg/s]")
     scan_rate_hz: float = Field(1.0, gt=0, le=20, description="scans per second [Hz]")
@@ -313,9 +316,10 @@ def simulate_bundle(
     """
     from scenekit.scan.export import write_named_scene
     from scenekit.scene.mesh_io import write_ply
+    from scenekit.scene.model import Evidence
 
     rng = np.random.default_rng(cfg.seed)
-    b = make_building(cfg.rooms, furniture=cfg.furniture)
+    b = make_building(cfg.rooms, furniture=cfg.furniture, partition_m=cfg.partition_m)
     traj = make_trajectory(b, cfg)
     imu = _imu(traj, cfg, rng)
     odom = _odometry(traj, cfg, rng)
@@ -350,7 +354,14 @@ def simulate_bundle(
         gtd.mkdir(exist_ok=True)
         v, f = b.solid_mesh()
         write_ply(gtd / "mesh.ply", v.astype(np.float32), f, atomic=False)
-        write_named_scene(b.objects, gtd / "scene", generator="scenekit scan simulate")
+        # the GT twin carries each wall's true thickness: the evidence of a perfect scan
+        truth = {
+            f"wall_{k:03d}": Evidence(thickness_m=w.thickness, both_faces=True)
+            for k, w in enumerate(b.walls)
+        }
+        write_named_scene(
+            b.objects, gtd / "scene", generator="scenekit scan simulate", evidence=truth
+        )
         walls = [
             {
                 "origin": list(w.origin),

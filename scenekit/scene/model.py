@@ -2,7 +2,9 @@
 
 This is what ``scene.json`` holds next to ``scene.xml``. Each object carries its full
 material assignment (ITU type or custom values, thickness) and the provenance of that
-choice: which rule, checker or person decided it, and why.
+choice: which rule, checker or person decided it, and why, plus the *evidence* a
+reconstruction measured about it (a wall's thickness from its two faces), which material
+assignment keeps unless a user rule says otherwise.
 """
 
 from __future__ import annotations
@@ -12,7 +14,8 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+"""2: objects carry ``evidence`` (measured properties)."""
 
 NAME_PATTERN = re.compile(r"^[^\x00-\x1f/\\:*?\"<>|]{1,200}$")
 """Object names must be usable as file names (``meshes/<name>.ply``) on every OS."""
@@ -64,6 +67,22 @@ class Provenance(_Strict):
     detail: str = ""
 
 
+class Evidence(_Strict):
+    """What a reconstruction measured about an object (scene.json only; Sionna never reads it)."""
+
+    thickness_m: float | None = Field(
+        None, gt=0, le=10, description="thickness between the object's two faces [m]"
+    )
+    both_faces: bool = Field(
+        False, description="both faces were seen, so thickness_m is a measurement, not a default"
+    )
+
+    @property
+    def measured_thickness_m(self) -> float | None:
+        """The thickness [m] when it was measured from both faces, else None."""
+        return self.thickness_m if self.both_faces else None
+
+
 class SceneObject(_Strict):
     """One named object of the scene (one shape in ``scene.xml``, one mesh file)."""
 
@@ -73,6 +92,7 @@ class SceneObject(_Strict):
     material: RadioMaterialSpec | None = None
     material_name: str | None = Field(None, description="preferred bsdf id in scene.xml")
     provenance: Provenance | None = None
+    evidence: Evidence | None = None
 
     @field_validator("name")
     @classmethod
@@ -106,6 +126,16 @@ class Scene(_Strict):
     source: str | None = None
     geo_origin: GeoOrigin | None = None
     objects: tuple[SceneObject, ...] = ()
+
+    @field_validator("schema_version")
+    @classmethod
+    def _known_version(cls, value: int) -> int:
+        if value > SCHEMA_VERSION:
+            raise ValueError(
+                f"scene.json schema_version {value} is newer than this scenekit reads "
+                f"({SCHEMA_VERSION}); upgrade scenekit"
+            )
+        return SCHEMA_VERSION  # older versions are subsets of this one: read and upgraded
 
     @model_validator(mode="after")
     def _unique_names(self) -> Scene:

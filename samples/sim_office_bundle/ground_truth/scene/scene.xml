@@ -11,6 +11,10 @@
         <string name="type" value="glass"/>
         <float name="thickness" value="0.01"/>
     </bsdf>
+    <bsdf type="itu-radio-material" id="concrete-120mm">
+        <string name="type" value="concrete"/>
+        <float name="thickness" value="0.12"/>
+    </bsdf>
     <bsdf type="itu-radio-material" id="wood">
         <string name="type" value="wood"/>
         <float name="thickness" value="0.04"/>
@@ -72,7 +76,7 @@
     <shape type="ply" id="mesh-wall_004">
         <string name="filename" value="meshes/wall_004.ply"/>
         <boolean name="face_normals" value="true"/>
-        <ref id="concrete" name="bsdf"/>
+        <ref id="concrete-120mm" name="bsdf"/>
     </shape>
     <shape type="ply" id="mesh-door_000">
         <string name="filename" value="meshes/door_000.ply"/>
@@ -92,12 +96,12 @@
     <shape type="ply" id="mesh-wall_005">
         <string name="filename" value="meshes/wall_005.ply"/>
         <boolean name="face_normals" value="true"/>
-        <ref id="concrete" name="bsdf"/>
+        <ref id="concrete-120mm" name="bsdf"/>
     </shape>
     <shape type="ply" id="mesh-wall_006">
         <string name="filename" value="meshes/wall_006.ply"/>
         <boolean name="face_normals" value="true"/>
-        <ref id="concrete" name="bsdf"/>
+        <ref id="concrete-120mm" name="bsdf"/>
     </shape>
     <shape type="ply" id="mesh-furniture_000">
         <string name="filename" value="meshes/furniture_000.ply"/>
