@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= out/demo
 
-.PHONY: install demo demo-core test test-stress check bench clean
+.PHONY: install system-deps demo demo-core test test-stress check bench clean
 
 install: $(STAMP)
 
@@ -29,8 +29,34 @@ demo-core: install
 		--rules samples/blender_office/site_rules.toml --frequency 28GHz --force
 	$(BIN)/python bench/roundtrip.py simple_street_canyon munich
 
-## The test suite (real Sionna RT on the CPU, real Open3D), then ruff, mypy and scenekit lint samples/.
-test: install
+## Debian packages some tests need, as "file the tests look for:package": Chromium (the report
+## renders in headless Chromium) and libllvm15 (Dr.Jit really loads an LLVM older than 17, which
+## scenekit must refuse). Quick when both are there. As root with apt-get it installs the missing
+## ones (apt-get update first when there are no package lists, and again if the install fails on
+## stale ones); otherwise it prints the command to run, and their tests skip, failing `make test`.
+SYSTEM_DEPS := /usr/bin/chromium:chromium /usr/lib/*-linux-gnu/libLLVM-15.so:libllvm15
+system-deps:
+	@missing=""; for dep in $(SYSTEM_DEPS); do \
+		set -- $${dep%:*}; [ -f "$$1" ] || missing="$$missing $${dep##*:}"; \
+	done; \
+	[ -n "$$missing" ] || exit 0; \
+	if [ "$$(id -u)" != 0 ] || ! command -v apt-get >/dev/null 2>&1; then \
+		echo "system-deps: missing:$$missing (not root, or no apt-get: not installing)."; \
+		echo "system-deps: run  sudo apt-get install -y --no-install-recommends$$missing"; \
+		echo "system-deps: until then the tests that need them skip and make test fails on the skip"; \
+		echo "system-deps: (SCENEKIT_ALLOW_SKIPS=1 make test lets it pass; see README, Development)"; \
+		exit 0; \
+	fi; \
+	export DEBIAN_FRONTEND=noninteractive; \
+	ls /var/lib/apt/lists/*_Packages* >/dev/null 2>&1 || apt-get update -q; \
+	echo "system-deps: apt-get install -y --no-install-recommends$$missing"; \
+	apt-get install -y -q --no-install-recommends $$missing \
+		|| { apt-get update -q && apt-get install -y -q --no-install-recommends $$missing; }
+
+## The test suite (real Sionna RT on the CPU, real Open3D, headless Chromium), then ruff, mypy and
+## scenekit lint samples/. Skips are listed with their reasons (addopts -ra, which includes -rs);
+## one not allow-listed in tests/conftest.py fails the run (SCENEKIT_ALLOW_SKIPS=1 relaxes that).
+test: install system-deps
 	$(BIN)/python -m pytest -q
 	$(MAKE) --no-print-directory check
 

@@ -21,11 +21,22 @@ from scenekit.errors import BackendError
 from scenekit.rt import backend, doctor
 from scenekit.rt.backend import choose_variant, cuda_available, find_libllvm
 
-LLVM15 = Path("/usr/lib/x86_64-linux-gnu/libLLVM-15.so")
+from .conftest import SKIP_GPU_PRESENT
+
+# Debian's libllvm15 (`make system-deps` installs it): only for the tests in which Dr.Jit really
+# loads an LLVM older than 17. Refusing one by its version needs no real library (_old_llvm).
+LLVM15 = next(
+    iter(sorted(Path("/usr/lib").glob("*-linux-gnu/libLLVM-15.so"))),
+    Path("/usr/lib/x86_64-linux-gnu/libLLVM-15.so"),
+)
 VENV_LIB = Path(sys.prefix) / "lib"
 NO_CUDA = not cuda_available()[0]
-needs_no_cuda = pytest.mark.skipif(not NO_CUDA, reason="this machine has a usable GPU")
-needs_llvm15 = pytest.mark.skipif(not LLVM15.is_file(), reason=f"{LLVM15} not installed")
+# Its reason is the one skip tests/conftest.py allows: hardware, which no install step changes.
+needs_no_cuda = pytest.mark.skipif(not NO_CUDA, reason=SKIP_GPU_PRESENT)
+needs_llvm15 = pytest.mark.skipif(
+    not LLVM15.is_file(),
+    reason=f"{LLVM15} not installed (make system-deps: apt-get install libllvm15)",
+)
 
 
 @pytest.fixture(autouse=True)
@@ -58,6 +69,20 @@ def _run_py(
 def _fake_lib(path: Path) -> Path:
     path.write_bytes(b"\x7fELF" + b"\0" * 60)
     return path
+
+
+def _old_llvm(folder: Path, name: str = "libLLVM-15.so") -> Path:
+    """An ELF file laid out like Debian's libllvm15: ``name`` -> ``libLLVM-15.so.1``.
+
+    scenekit reads the version from the file name, so this is refused exactly as the real
+    library is, without loading it.
+    """
+    real = _fake_lib(folder / "libLLVM-15.so.1")
+    if name == real.name:
+        return real
+    link = folder / name
+    link.symlink_to(real.name)
+    return link
 
 
 # --- find_libllvm ---------------------------------------------------------------------------
@@ -113,10 +138,12 @@ def test_find_libllvm_finds_the_wheel() -> None:
     assert version.split(".")[0] == wheel.split(".")[0], (version, wheel)
 
 
-@needs_llvm15
-def test_user_llvm15_is_rejected(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setenv("DRJIT_LIBLLVM_PATH", str(LLVM15))
-    with pytest.raises(BackendError, match=r"LLVM 15.*>= 17") as info:
+@pytest.mark.parametrize("name", ["libLLVM-15.so", "libLLVM-15.so.1"])
+def test_user_llvm15_is_rejected(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path, name: str
+) -> None:
+    monkeypatch.setenv("DRJIT_LIBLLVM_PATH", str(_old_llvm(tmp_path, name)))
+    with pytest.raises(BackendError, match=r"is LLVM 15, but .*>= 17") as info:
         find_libllvm()
     assert "karellen-llvm-core" in info.value.one_line()
     with pytest.raises(BackendError, match="17"):
@@ -287,8 +314,7 @@ def test_doctor_usage_error() -> None:
     assert result.exit_code == 2
 
 
-@needs_llvm15
-def test_doctor_with_a_bad_llvm_says_why() -> None:
+def test_doctor_with_a_bad_llvm_says_why(tmp_path: Path) -> None:
     code = """
         import typer
         from scenekit.cli import doctor
@@ -299,7 +325,7 @@ def test_doctor_with_a_bad_llvm_says_why() -> None:
         doctor.register(app)
         app(["doctor", "--json"])
     """
-    proc = _run_py(code, _clean_child_env(DRJIT_LIBLLVM_PATH=str(LLVM15)))
+    proc = _run_py(code, _clean_child_env(DRJIT_LIBLLVM_PATH=str(_old_llvm(tmp_path))))
     assert proc.returncode == 1, proc.stderr[-2000:]
     data = json.loads(proc.stdout)
     assert data["ok"] is False

@@ -70,7 +70,10 @@ def _render(html: Path, png: Path) -> str:
     return proc.stderr
 
 
-@pytest.mark.skipif(not CHROMIUM.exists(), reason="/usr/bin/chromium is not installed")
+@pytest.mark.skipif(
+    not CHROMIUM.is_file(),
+    reason=f"{CHROMIUM} is not installed (make system-deps: apt-get install chromium)",
+)
 def test_report_renders_in_headless_chromium(tmp_path: Path) -> None:
     # the console check must be able to fail: a page with a console error is caught
     bad = tmp_path / "bad.html"
