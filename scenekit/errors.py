@@ -84,3 +84,13 @@ class BackendError(ScenekitError):
 
 class OutputExistsError(ScenekitError):
     """The output path exists and overwriting was not allowed."""
+
+
+class PlausibilityError(ScenekitError):
+    """A reconstruction failed a plausibility check at level ``error``; ``findings`` lists them."""
+
+    exit_code = 1
+
+    def __init__(self, message: str, findings: list[dict[str, str]], **kw: object) -> None:
+        super().__init__(message, **kw)  # type: ignore[arg-type]
+        self.findings = findings

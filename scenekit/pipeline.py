@@ -343,6 +343,8 @@ class PipelineResult:
     report_html: Path | None
     report_json: Path | None
     seconds: float
+    plausibility: list[dict[str, str]] = field(default_factory=list)
+    """The reconstruction's failed plausibility checks (warnings; errors stop the run)."""
 
     def stage(self, name: str) -> StageRecord:
         """The record of stage ``name``."""
@@ -358,6 +360,26 @@ class LintFailedError(ScenekitError):
 
 
 # -- the stages ----------------------------------------------------------------------------
+
+
+def _plausibility_gate(recon_dir: Path) -> list[dict[str, str]]:
+    """The reconstruction's plausibility findings; raises on any at level ``error``."""
+    from scenekit.errors import PlausibilityError
+
+    report = recon_dir / "report.json"
+    findings = list((_read_json(report) or {}).get("plausibility") or [])
+    errors = [f for f in findings if f.get("level") == "error"]
+    if errors:
+        first = errors[0]
+        raise PlausibilityError(
+            f"the reconstruction failed {len(errors)} plausibility check(s), so it was not "
+            f"simulated; first: {first['code']} {first['title']}: {first['message']}",
+            errors,
+            path=report,
+            hint="fix the scan or the reconstruct config; [reconstruct.plausibility] "
+            "ignore/level configure the checks",
+        )
+    return findings
 
 
 def _write_json(path: Path, data: Any) -> None:
@@ -732,6 +754,8 @@ def run(
                 "triangles": r.report.get("triangles"),
             }
 
+    plausibility = _plausibility_gate(recon_dir)
+
     # 2. materials
     twin = out / "twin"
     rule_files = "".join(
@@ -898,4 +922,5 @@ def run(
         report_html=report_html,
         report_json=report_json,
         seconds=time.perf_counter() - t_start,
+        plausibility=plausibility,
     )

@@ -98,6 +98,7 @@ def _summary(res: PipelineResult) -> dict[str, object]:
             s.name: {"status": s.status, "seconds": round(s.seconds, 3)} for s in res.stages
         },
         "fidelity": (res.fidelity or {}).get("metrics"),
+        "plausibility": res.plausibility,
         "seconds": round(res.seconds, 3),
     }
 
@@ -127,10 +128,14 @@ def run_command(
     """Reconstruct, assign materials, lint, simulate, compare with ground truth, report.
 
     Stages whose inputs are unchanged since the last run into OUT are skipped, so a re-run
-    is fast. Lint errors stop the run (exit 1) after writing OUT/lint.json.
+    is fast. A reconstruction that fails a plausibility check at level error (a ceiling
+    below the sensor, no walls, ...) stops the run before anything is simulated (exit 1,
+    see OUT/reconstruct/report.json); lint errors stop it (exit 1) after writing
+    OUT/lint.json.
 
     Example: `scenekit run samples/sim_office_bundle --config samples/pipeline.toml -o out/demo`
     """
+    from scenekit.errors import PlausibilityError
     from scenekit.pipeline import LintFailedError, run
 
     console = err_console()
@@ -144,6 +149,11 @@ def run_command(
                 force=tuple(force or ()),
                 progress=on_event,
             )
+    except PlausibilityError as err:
+        console.print(f"[red]error:[/red] {escape(err.one_line())}")
+        for pf in err.findings:
+            console.print(f"  {pf['level']} {pf['code']} {pf['title']}: {escape(pf['message'])}")
+        raise typer.Exit(err.exit_code) from None
     except LintFailedError as err:
         console.print(f"[red]error:[/red] {escape(err.one_line())}")
         for f in err.findings[:20]:
@@ -154,6 +164,10 @@ def run_command(
         raise typer.Exit(LINT_EXIT) from None
     except ScenekitError as err:
         raise fail(err) from None
+    for pf in res.plausibility:
+        console.print(
+            f"[yellow]{pf['level']} {pf['code']} {pf['title']}:[/] {escape(pf['message'])}"
+        )
     summary = _summary(res)
     if json_out:
         sys.stdout.write(json.dumps(summary, indent=2) + "\n")

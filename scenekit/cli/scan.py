@@ -140,7 +140,9 @@ def reconstruct(
     Stages: UKF pose alignment (IMU or odometry prediction, scan-to-map registration),
     global cloud, outlier removal and downsampling, floor/ceiling/wall planes, openings by
     visibility, clutter boxes, export with the default naming rules (every object gets a
-    material). `trajectory.csv` is written into OUT.
+    material). `trajectory.csv` is written into OUT. Every reconstruction passes the
+    plausibility gate (ceiling above the sensor and the wall tops, walls found, floor under
+    the path, ...): warnings are printed, errors also make the exit code 1.
 
     Example: `scenekit reconstruct samples/sim_office_bundle -o scenes/office --report`
     """
@@ -167,10 +169,19 @@ def reconstruct(
         )
     if "structure_vs_gt_scene" in ev:
         console.print(f"  structure F-score@5cm {ev['structure_vs_gt_scene']['fscore@5cm']:.3f}")
+    for finding in result.plausibility:
+        colour = "red" if finding.level == "error" else "yellow"
+        console.print(f"  [{colour}]{escape(finding.line())}[/]")
     if json_out:
         from scenekit.scan.reconstruct import jsonable
 
         sys.stdout.write(json.dumps(jsonable(rep), indent=1) + "\n")
+    if any(f.level == "error" for f in result.plausibility):
+        console.print(
+            "the twin failed the plausibility gate: `scenekit run` would stop here "
+            "(configure the checks in [plausibility] of the config)"
+        )
+        raise typer.Exit(1)
 
 
 def register(app: typer.Typer) -> None:

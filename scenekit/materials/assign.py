@@ -96,7 +96,12 @@ def assign_materials(
             rule=rule.id,
             detail=f"name matches /{match.pattern}/ ({Path(rule.source).name}); "
             f"{itu_type} is the rule's first material valid at {frequency_hz / 1e9:g} GHz"
-            + (f"; {why}" if why else ""),
+            + (f"; {why}" if why else "")
+            + (
+                f"; geometry inferred: {obj.evidence.inferred}"
+                if obj.evidence and obj.evidence.inferred
+                else ""
+            ),
         )
         new = obj.model_copy(
             update={

@@ -6,7 +6,7 @@ import tomllib
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from scenekit.errors import ConfigError
 
@@ -100,6 +100,20 @@ class StructureConfig(_Section):
     manhattan_min_share: float = Field(
         0.7, ge=0, le=1, description="share of wall area needed to snap"
     )
+    infer_ceiling: bool = Field(
+        True,
+        description="a ceiling must lie above the sensor path; when none is seen, infer it "
+        "from the wall tops and storey_height_prior_m (false: the highest horizontal plane)",
+    )
+    ceiling_above_sensor_m: float = Field(
+        0.3, ge=0, description="a ceiling plane is at least this far above the sensor path [m]"
+    )
+    storey_height_prior_m: float = Field(
+        2.7,
+        gt=1.5,
+        le=10,
+        description="floor-to-ceiling height assumed when no ceiling is seen [m]",
+    )
     min_wall_length_m: float = Field(0.4, gt=0)
     min_wall_height_m: float = Field(0.8, gt=0)
     wall_gap_m: float = Field(
@@ -143,12 +157,45 @@ class StructureConfig(_Section):
     )
 
 
+class PlausibilityConfig(_Section):
+    """The plausibility gate (``scenekit.scan.plausibility``): codes to skip or re-level."""
+
+    ignore: list[str] = Field(default_factory=list, description="check codes to skip, e.g. RC008")
+    level: dict[str, Literal["error", "warning"]] = Field(
+        default_factory=dict, description='per-code level, e.g. {RC003 = "error"}'
+    )
+    min_structure_share: float = Field(
+        0.5, ge=0, le=1, description="RC006: least share of cleaned points on planes"
+    )
+
+    @field_validator("ignore")
+    @classmethod
+    def _known_ignored(cls, codes: list[str]) -> list[str]:
+        return [_known_check(c) for c in codes]
+
+    @field_validator("level")
+    @classmethod
+    def _known_levels(
+        cls, levels: dict[str, Literal["error", "warning"]]
+    ) -> dict[str, Literal["error", "warning"]]:
+        return {_known_check(c): v for c, v in levels.items()}
+
+
+def _known_check(code: str) -> str:
+    from scenekit.scan.plausibility import CHECKS
+
+    if code not in CHECKS:
+        raise ValueError(f"unknown check {code!r} (known: {', '.join(CHECKS)})")
+    return code
+
+
 class ReconstructConfig(_Section):
     """All stages."""
 
     align: AlignConfig = AlignConfig()
     clean: CleanConfig = CleanConfig()
     structure: StructureConfig = StructureConfig()
+    plausibility: PlausibilityConfig = PlausibilityConfig()
     frequency_hz: float = Field(3.5e9, gt=0, description="material choice frequency [Hz]")
     triangle_budget: int = Field(5000, ge=12)
 

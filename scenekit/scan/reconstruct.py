@@ -16,6 +16,7 @@ from scenekit.scan.align import Alignment, GlobalCloud, align_bundle, map_points
 from scenekit.scan.bundle import Bundle, read_bundle
 from scenekit.scan.config import CleanConfig, ReconstructConfig, StructureConfig
 from scenekit.scan.geometry import F64, I64, transform_points
+from scenekit.scan.plausibility import PlausibilityFinding, check_structure
 from scenekit.scan.structure import Structure, extract_structure, ransac_plane
 from scenekit.scene.model import Evidence
 
@@ -38,6 +39,8 @@ class ReconstructResult:
     cloud: F64
     timings_s: dict[str, float] = field(default_factory=dict)
     report: dict[str, Any] = field(default_factory=dict)
+    plausibility: list[PlausibilityFinding] = field(default_factory=list)
+    """Failed plausibility checks (``scenekit.scan.plausibility``); errors stop ``run``."""
 
 
 def voxel_average(points: F64, voxel: float, extra: F64 | None = None) -> tuple[F64, F64 | None]:
@@ -408,6 +411,10 @@ def _reconstruct(
             for name, w in structure.wall_names.items()
             if name in objects
         }
+        if structure.ceiling_inferred is not None:
+            for name, (cat, _, _) in objects.items():
+                if cat == "ceiling":
+                    evidence[name] = Evidence(inferred=structure.ceiling_inferred)
         write_named_scene(
             objects,
             out,
@@ -419,8 +426,15 @@ def _reconstruct(
         )
         alignment.write_csv(out / "trajectory.csv")
     timings["export"] = time.perf_counter() - t
+    findings = check_structure(
+        structure, alignment.sensor_poses()[:, :3, 3], len(pts), cfg.plausibility
+    )
     result = ReconstructResult(
-        structure=structure, alignment=alignment, cloud=pts, timings_s=timings
+        structure=structure,
+        alignment=alignment,
+        cloud=pts,
+        timings_s=timings,
+        plausibility=findings,
     )
     n_in = int(sum(len(s.points) for s in scans))
     triangles = int(sum(len(f) for _, _, f in objects.values()))
@@ -440,6 +454,10 @@ def _reconstruct(
         "registration_skipped": alignment.updated.count(False),
         "clutter_meshes": structure.clutter_meshes,
         "manhattan": structure.manhattan,
+        "floor_z_m": structure.floor_z,
+        "ceiling_z_m": structure.ceiling_z,
+        "ceiling_inferred": structure.ceiling_inferred,
+        "plausibility": [f.to_json() for f in findings],
         "walls": [
             {"length_m": w.length(), "thickness_m": w.thickness, "both_faces": w.both_faces}
             for w in structure.walls

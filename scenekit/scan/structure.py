@@ -94,6 +94,12 @@ class Structure:
     clutter_points: int
     # Poisson clutter: name -> triangles before/after, hausdorff_m, rms_m [m] of simplification
     clutter_meshes: dict[str, dict[str, float]] = field(default_factory=dict)
+    ceiling_inferred: str | None = None
+    """Why the ceiling height is inferred (None: a ceiling plane was observed)."""
+    sensor_z: float | None = None
+    """Highest sensor position [m] (from the view origins)."""
+    wall_top_z: float | None = None
+    """Highest wall return inside the building [m] (99.5th percentile of the wall planes)."""
 
 
 def _horizontal(v: F64) -> F64:
@@ -191,6 +197,68 @@ def _split_face(normal: F64, pts: F64, cfg: StructureConfig, origins: F64 | None
             )
         )
     return faces
+
+
+def _wall_top(
+    points: F64,
+    vertical: list[tuple[F64, npt.NDArray[np.int64]]],
+    inside_lo: F64,
+    inside_hi: F64,
+) -> float | None:
+    """Highest wall return inside the building [m]: 99.5th percentile of vertical-plane points."""
+    zs = [points[idx, 2] for _, idx in vertical]
+    if not zs:
+        return None
+    pts = points[np.concatenate([idx for _, idx in vertical])]
+    inside = np.all((pts[:, :2] > inside_lo) & (pts[:, :2] < inside_hi), axis=1)
+    if inside.sum() < 10:
+        return None
+    return float(np.percentile(pts[inside, 2], 99.5))
+
+
+def _ceiling(
+    big: list[tuple[float, npt.NDArray[np.int64]]],
+    floor_z: float,
+    sensor_z: float | None,
+    wall_top_z: float | None,
+    cfg: StructureConfig,
+) -> tuple[float, str | None]:
+    """Ceiling height [m], and why it is inferred (None when a ceiling plane was observed).
+
+    A ceiling is a large horizontal plane above the sensor path and not below the walls'
+    observed tops (a table top seen from below is neither). When none is seen (a level
+    LiDAR rarely reaches the ceiling), the ceiling is put at the higher of the wall tops and
+    ``floor + storey_height_prior_m``.
+    """
+    from scenekit.errors import ScenekitError
+
+    if not cfg.infer_ceiling:
+        above = [z for z, _ in big if z > floor_z + 0.05]
+        if not above:
+            raise ScenekitError(
+                "found no ceiling plane in the cloud",
+                hint="set structure.infer_ceiling = true, or lower structure.min_plane_points",
+            )
+        return max(above), None
+    lowest = floor_z + 0.5
+    if sensor_z is not None:
+        lowest = max(lowest, sensor_z + cfg.ceiling_above_sensor_m)
+    if wall_top_z is not None:
+        lowest = max(lowest, wall_top_z - 0.15)
+    seen = [z for z, _ in big if z >= lowest]
+    if seen:
+        return max(seen), None
+    prior = floor_z + cfg.storey_height_prior_m
+    parts = [f"floor + storey_height_prior_m = {prior:.2f} m"]
+    z = prior
+    if wall_top_z is not None:
+        parts.append(f"highest wall return {wall_top_z:.2f} m")
+        z = max(z, wall_top_z)
+    if sensor_z is not None:
+        parts.append(f"sensor at {sensor_z:.2f} m")
+        z = max(z, sensor_z + cfg.ceiling_above_sensor_m)
+    why = f"no ceiling plane seen above the sensor; put at {z:.2f} m from " + ", ".join(parts)
+    return z, why
 
 
 def _top_coverage(face: _Face, z_top: float, bin_m: float = 0.2) -> float:
@@ -522,22 +590,29 @@ def extract_structure(
         elif abs(n[2]) < sin_v:
             vertical.append((_horizontal(n), idx))
     big = [(z, idx) for z, idx in horizontal if len(idx) >= 3 * cfg.min_plane_points]
-    if len(big) < 2:
+    sensor_z = float(view_origins[:, 2].max()) if view_origins is not None else None
+    below = [z for z, _ in big if sensor_z is None or z < sensor_z]
+    if not below:
         raise ScenekitError(
-            "found no floor and ceiling planes in the cloud",
+            "found no floor plane below the sensor in the cloud",
             hint="is Z up? lower structure.min_plane_points",
         )
-    floor_z = min(z for z, _ in big)
-    ceiling_z = max(z for z, _ in big)
-    floor_pts = np.zeros((0, 3))
-    for z, idx in horizontal:
-        if abs(z - floor_z) < 0.05 or abs(z - ceiling_z) < 0.05:
-            used[idx] = True
-        if abs(z - floor_z) < 0.05:
-            floor_pts = np.concatenate([floor_pts, points[idx]])
+    floor_z = min(below)
+    floor_pts = np.concatenate([points[idx] for z, idx in horizontal if abs(z - floor_z) < 0.05])
     # the building: where its floor is (outdoor returns seen through windows are not walls)
     inside_lo = np.percentile(floor_pts[:, :2], 0.5, axis=0) - 0.5
     inside_hi = np.percentile(floor_pts[:, :2], 99.5, axis=0) + 0.5
+    wall_top_z = _wall_top(points, vertical, inside_lo, inside_hi)
+    ceiling_z, ceiling_inferred = _ceiling(big, floor_z, sensor_z, wall_top_z, cfg)
+    for z, idx in horizontal:
+        if abs(z - floor_z) < 0.05 or abs(z - ceiling_z) < 0.05:
+            used[idx] = True
+    # walls must reach the ceiling; under an inferred one, rise well above the sensor instead
+    if ceiling_inferred is None or sensor_z is None:
+        need_top, cover_z = ceiling_z - 0.35, ceiling_z - 0.5
+    else:
+        need_top = sensor_z + cfg.ceiling_above_sensor_m
+        cover_z = sensor_z
     # Manhattan snapping of wall normals
     manhattan = False
     yaw = 0.0
@@ -567,11 +642,11 @@ def extract_structure(
         for face in _split_face(
             n, points[idx], cfg, None if view_origins is None else view_origins[idx]
         ):
-            tall = face.z1 >= ceiling_z - 0.35 and face.z1 - face.z0 >= cfg.min_wall_height_m
+            tall = face.z1 >= need_top and face.z1 - face.z0 >= cfg.min_wall_height_m
             mid = np.median(face.points[:, :2], axis=0)
             inside = bool(np.all((mid > inside_lo) & (mid < inside_hi)))
             low = face.z0 <= floor_z + 1.0
-            top = _top_coverage(face, ceiling_z - 0.5)
+            top = _top_coverage(face, cover_z)
             if (
                 face.u1 - face.u0 >= cfg.min_wall_length_m
                 and tall
@@ -657,4 +732,7 @@ def extract_structure(
         planes=len(planes),
         clutter_points=int(rest.sum()),
         clutter_meshes=clutter_meshes,
+        ceiling_inferred=ceiling_inferred,
+        sensor_z=sensor_z,
+        wall_top_z=wall_top_z,
     )

@@ -76,6 +76,9 @@ class Evidence(_Strict):
     both_faces: bool = Field(
         False, description="both faces were seen, so thickness_m is a measurement, not a default"
     )
+    inferred: str | None = Field(
+        None, description="why the object's geometry is inferred rather than observed"
+    )
 
     @property
     def measured_thickness_m(self) -> float | None:

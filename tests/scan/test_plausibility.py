@@ -1,0 +1,158 @@
+"""A level LiDAR that never sees the ceiling, and the plausibility gate every twin passes."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from scenekit.errors import ConfigError, PlausibilityError
+from scenekit.scan.config import PlausibilityConfig
+from scenekit.scan.plausibility import CHECKS, check_structure
+from scenekit.scan.reconstruct import ReconstructResult, reconstruct
+from scenekit.scan.simulate import SimConfig, simulate_bundle
+from scenekit.scene.mesh_io import read_mesh
+from scenekit.scene.scenedir import read_scene_dir
+
+from ..test_pipeline_support import tiny_config
+
+# The seed deployments' mount: a 16-beam LiDAR, +-15 deg, level, 0.6 m above the floor
+# (base 0.45 m + mount 0.15 m). In a 4 x 5 m room its top ring reaches the 2.6 m ceiling only
+# 7.5 m away, so it never does: the ceiling must be inferred, never put at a table top.
+LEVEL = SimConfig(
+    rooms=1,
+    seed=3,
+    beams=16,
+    fov_up_deg=15.0,
+    fov_down_deg=-15.0,
+    lidar_mount=(0.1, 0.0, 0.15),
+    scan_rate_hz=1.0,
+)
+TRUE_CEILING_M = 2.6
+
+
+@pytest.fixture(scope="module")
+def level_bundle(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("level") / "bundle"
+    simulate_bundle(out, LEVEL)
+    return out
+
+
+@pytest.fixture(scope="module")
+def level_scene(
+    level_bundle: Path, tmp_path_factory: pytest.TempPathFactory
+) -> tuple[Path, ReconstructResult]:
+    out = tmp_path_factory.mktemp("level") / "scene"
+    return out, reconstruct(level_bundle, out, report=True)
+
+
+def test_unobserved_ceiling_is_inferred_and_marked(
+    level_scene: tuple[Path, ReconstructResult],
+) -> None:
+    out, result = level_scene
+    s = result.structure
+    assert s.sensor_z is not None and abs(s.sensor_z - 0.6) < 0.05
+    assert s.ceiling_inferred is not None and "no ceiling plane seen" in s.ceiling_inferred
+    # never below the sensor or the walls' observed tops; within 30 cm of the truth
+    assert s.wall_top_z is not None and s.ceiling_z >= s.wall_top_z
+    assert s.ceiling_z >= s.sensor_z + 0.3
+    assert abs(s.ceiling_z - TRUE_CEILING_M) <= 0.3, s.ceiling_z
+    codes = {f.code: f.level for f in result.plausibility}
+    assert codes == {"RC003": "warning"}, result.plausibility
+    report = json.loads((out / "report.json").read_text())
+    assert report["ceiling_inferred"] == s.ceiling_inferred
+    assert [f["code"] for f in report["plausibility"]] == ["RC003"]
+    # scene.json marks the ceiling as inferred, in its evidence and its provenance
+    scene = read_scene_dir(out)
+    ceiling = next(o for o in scene.objects if o.category == "ceiling")
+    assert ceiling.evidence is not None and ceiling.evidence.inferred == s.ceiling_inferred
+    assert ceiling.provenance is not None and "geometry inferred" in ceiling.provenance.detail
+
+
+def test_walls_reach_the_inferred_ceiling(level_scene: tuple[Path, ReconstructResult]) -> None:
+    out, result = level_scene
+    walls = [o for o in read_scene_dir(out).objects if o.category == "wall"]
+    assert len(walls) >= 4  # the four sides of the room, at least
+    for obj in walls:
+        v, _ = read_mesh(out / obj.mesh)
+        assert abs(float(v[:, 2].max()) - result.structure.ceiling_z) < 1e-3, obj.name
+
+
+def test_default_mount_sees_its_ceiling(small_scene: tuple[Path, ReconstructResult]) -> None:
+    _, result = small_scene
+    assert result.structure.ceiling_inferred is None
+    assert result.plausibility == []
+
+
+def test_gate_flags_an_implausible_twin(small_scene: tuple[Path, ReconstructResult]) -> None:
+    """The old failure: a ceiling at table height over a 0.9 m sensor, then a wall-less twin."""
+    _, result = small_scene
+    path = result.alignment.sensor_poses()[:, :3, 3]
+    n = len(result.cloud)
+    low = dataclasses.replace(result.structure, ceiling_z=0.7)
+    found = {f.code: f for f in check_structure(low, path, n, PlausibilityConfig())}
+    assert found["RC001"].level == "error" and "ceiling at 0.70 m" in found["RC001"].message
+    assert found["RC002"].level == "error"
+    assert found["RC009"].level == "warning"
+    bare = dataclasses.replace(result.structure, walls=[])
+    assert [f.code for f in check_structure(bare, path, n, PlausibilityConfig())] == ["RC004"]
+    # the sensor path far outside the floor: walls or floor extent missing
+    away = path + np.array([30.0, 0.0, 0.0])
+    assert "RC005" in {
+        f.code for f in check_structure(result.structure, away, n, PlausibilityConfig())
+    }
+    # configured like lint rules
+    quiet = PlausibilityConfig(ignore=["RC002", "RC009"], level={"RC001": "warning"})
+    assert [(f.code, f.level) for f in check_structure(low, path, n, quiet)] == [
+        ("RC001", "warning")
+    ]
+
+
+def test_unknown_check_code_is_a_config_error(tmp_path: Path) -> None:
+    from scenekit.scan.config import load_config
+
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('[plausibility]\nignore = ["RC999"]\n')
+    with pytest.raises(ConfigError, match=r"unknown check 'RC999' \(known: RC001"):
+        load_config(cfg)
+    assert set(CHECKS) >= {"RC001", "RC002", "RC003", "RC004", "RC005"}
+
+
+def test_run_stops_before_simulating_an_implausible_twin(
+    level_bundle: Path, tmp_path: Path
+) -> None:
+    from scenekit.pipeline import run
+
+    cfg = tiny_config(
+        reconstruct={"plausibility": {"level": {"RC003": "error"}}},
+        fidelity={"enabled": False},
+    )
+    out = tmp_path / "run"
+    with pytest.raises(PlausibilityError, match=r"RC003 ceiling inferred, not observed") as info:
+        run(level_bundle, cfg, out)
+    assert [f["code"] for f in info.value.findings] == ["RC003"]
+    assert (out / "reconstruct" / "report.json").is_file()
+    assert not (out / "dataset").exists() and not (out / "twin").exists()
+
+
+def test_cli_run_prints_the_check_and_exits_1(level_bundle: Path, tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from scenekit.cli.main import app
+
+    cfg = tmp_path / "p.toml"
+    cfg.write_text(
+        '[reconstruct.plausibility]\nlevel = {RC003 = "error"}\n'
+        "[simulate]\nfrequency_hz = 3.5e9\n"
+        '[[simulate.transmitters]]\nname = "ap"\nposition_m = [2.0, 1.0, 2.3]\n'
+        '[[simulate.receivers]]\nkind = "points"\npositions_m = [[2.0, 4.0, 1.5]]\n'
+    )
+    res = CliRunner().invoke(
+        app, ["run", str(level_bundle), "-c", str(cfg), "-o", str(tmp_path / "o")]
+    )
+    assert res.exit_code == 1, res.output
+    assert "RC003 ceiling inferred, not observed" in res.output
+    assert "not simulated" in res.output
