@@ -6,7 +6,7 @@ Stages, in order (each writes into the run folder ``OUT``)::
     materials     OUT/twin/             the digital twin: rules (+ optional checker) at the carrier
     lint          OUT/lint.json         stops the run when the twin has lint errors
     simulate      OUT/dataset/          channel dataset of the twin (scenekit simulate)
-    ground_truth  OUT/ground_truth/     GT scene (same rules) + its dataset (bundles with GT only)
+    ground_truth  OUT/ground_truth/     GT scene (its true materials; rules for the rest) + dataset
     fidelity      OUT/fidelity/         twin-vs-GT metrics + plots (bundles with GT only)
     report        OUT/report.html, OUT/report.json
 
@@ -403,8 +403,12 @@ def _assign(
     *,
     use_checker: bool,
     progress: Callable[[int, int], None] | None = None,
+    keep: tuple[str, ...] = (),
 ) -> dict[str, Any]:
-    """Rules (+ checker) on scene dir ``src`` at the carrier; writes scene dir ``dest``."""
+    """Rules (+ checker) on scene dir ``src`` at the carrier; writes scene dir ``dest``.
+
+    Objects decided by one of ``keep`` keep their material (a ground truth's own).
+    """
     from scenekit.materials.assign import assign_materials
     from scenekit.materials.itu import load_itu_table
     from scenekit.materials.rules import load_naming_rules
@@ -416,7 +420,7 @@ def _assign(
         list(cfg.materials.rules), include_default=cfg.materials.default_rules, table=table
     )
     scene = read_scene_dir(src)
-    res = assign_materials(scene, rules, table, f_hz, force=True)
+    res = assign_materials(scene, rules, table, f_hz, force=True, keep=keep)
     scene = res.scene
     info: dict[str, Any] = {
         "assigned": len(res.assigned),
@@ -852,7 +856,8 @@ def run(
             if rec is not None:
                 step = stepper("ground_truth")
                 gt_twin = gt_out / "scene"
-                info = _assign(gt_scene, gt_twin, cfg, use_checker=False)
+                # the truth's own materials (decided_by = source) stay; the rest get the rules
+                info = _assign(gt_scene, gt_twin, cfg, use_checker=False, keep=("source",))
                 rec.detail = {
                     "materials": info,
                     "simulate": _simulate(

@@ -422,7 +422,9 @@ def test_itu_suffix_rules(rules: NamingRules, table: ItuTable) -> None:
 
 
 def test_every_default_rule_is_reachable_and_tested(rules: NamingRules) -> None:
-    tested = {rule_id for _, rule_id in CASES}
+    from .test_evidence_rules import EVIDENCE_CASES
+
+    tested = {rule_id for _, rule_id in CASES} | {rule_id for _, _, rule_id in EVIDENCE_CASES}
     itu = {r.id for r in rules if r.id.startswith("itu-")}
     assert {r.id for r in rules} - tested - itu == set()
 

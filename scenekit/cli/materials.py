@@ -167,6 +167,61 @@ def assign_cmd(
     )
 
 
+@materials_app.command("explain")
+def explain_cmd(
+    scene: Annotated[
+        Path, typer.Argument(help="Scene dir (or its scene.xml).", show_default=False)
+    ],
+    name: Annotated[str, typer.Argument(help="Object name, e.g. wall_003.", show_default=False)],
+    rules: Annotated[
+        list[Path] | None,
+        typer.Option(
+            "--rules", help="Extra rule files the scene was assigned with (to show their rule)."
+        ),
+    ] = None,
+    as_json: Annotated[
+        bool, typer.Option("--json", help="Machine-readable JSON on stdout.")
+    ] = False,
+) -> None:
+    """Say why OBJECT got its material: who decided (rule, evidence, checker, user), the
+    rule and its conditions, the evidence the scan measured, and the reason given.
+
+    Example: `scenekit materials explain out/demo/twin wall_002`
+    """
+    from scenekit.materials.explain import explain_object
+    from scenekit.materials.rules import load_naming_rules
+    from scenekit.scene.scenedir import read_scene_dir
+
+    folder = scene.parent if scene.suffix.lower() == ".xml" else scene
+    try:
+        info = explain_object(read_scene_dir(folder), name, load_naming_rules(list(rules or [])))
+    except ScenekitError as exc:
+        raise fail(exc) from None
+    if as_json:
+        sys.stdout.write(json.dumps(info, indent=2) + "\n")
+        return
+    out = typer.echo
+    mat = info["material"] or {}
+    label = mat.get("itu_type") or mat.get("kind") or "none"
+    out(
+        f"{info['object']} ({info['category'] or 'no category'}): {label}"
+        + (f", {mat['thickness_m']:g} m" if "thickness_m" in mat else "")
+    )
+    out(f"  decided by: {info['decided_by']}" + (f" (rule {info['rule']})" if info["rule"] else ""))
+    if info["why"]:
+        out(f"  why: {info['why']}")
+    detail = info.get("rule_detail")
+    if detail:
+        out(f"  rule: {detail['description']}")
+        if detail["when"]:
+            conds = ", ".join(f"{k} = {json.dumps(v)}" for k, v in detail["when"].items())
+            out(f"  rule applies when: {conds}")
+    if info["evidence"]:
+        out("  evidence (measured by the reconstruction):")
+        for key, value in info["evidence"].items():
+            out(f"    {key}: {value}")
+
+
 def register(app: typer.Typer) -> None:
     """Add the ``materials`` group to the app."""
     from scenekit.cli.materials_check import register as _register_check

@@ -53,24 +53,26 @@ def assign_materials(
     *,
     force: bool = False,
     only_unassigned: bool = False,
+    keep: tuple[str, ...] = (),
 ) -> AssignResult:
     """Give every object whose name matches a rule that rule's material and thickness.
 
     The first material of the rule that is defined at ``frequency_hz`` [Hz] is used. Objects
     decided by a person or a checker are kept unless ``force``; with ``only_unassigned``
-    only objects without a material (or with a ``default`` one) are touched. Running it
-    again on its own output changes nothing.
+    only objects without a material (or with a ``default`` one) are touched; objects decided
+    by one of ``keep`` (e.g. ``("source",)``: a ground truth's own materials) are never
+    touched. Running it again on its own output changes nothing.
     """
     result = AssignResult(scene=scene)
     objects: list[SceneObject] = []
     for obj in scene.objects:
-        match = rules.match(obj.name)
+        match = rules.match(obj.name, obj.evidence)
         decided = obj.provenance.decided_by if obj.provenance else None
         if match is None:
             result.unmatched.append(obj.name)
             objects.append(obj)
             continue
-        if (decided in PROTECTED and not force) or (
+        if decided in keep or (decided in PROTECTED and not force) or (
             only_unassigned and obj.material is not None and decided != "default"
         ):
             result.kept.append(obj.name)
@@ -91,10 +93,16 @@ def assign_materials(
             scattering_coefficient=old.scattering_coefficient if old else 0.0,
             xpd_coefficient=old.xpd_coefficient if old else 0.0,
         )
+        by_evidence = rule.when is not None and obj.evidence is not None
+        because = (
+            f" and evidence {rule.when.describe(obj.evidence)}"
+            if rule.when is not None and obj.evidence is not None
+            else ""
+        )
         provenance = Provenance(
-            decided_by="rule",
+            decided_by="evidence" if by_evidence else "rule",
             rule=rule.id,
-            detail=f"name matches /{match.pattern}/ ({Path(rule.source).name}); "
+            detail=f"name matches /{match.pattern}/{because} ({Path(rule.source).name}); "
             f"{itu_type} is the rule's first material valid at {frequency_hz / 1e9:g} GHz"
             + (f"; {why}" if why else "")
             + (
@@ -106,7 +114,7 @@ def assign_materials(
         new = obj.model_copy(
             update={
                 "material": spec,
-                "category": rules.category_of(obj.name) or rule.category,
+                "category": rules.category_of(obj.name, obj.evidence) or rule.category,
                 "provenance": provenance,
                 "material_name": None,
             }

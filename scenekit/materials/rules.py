@@ -33,8 +33,10 @@ from pydantic import (
 )
 
 from scenekit.errors import ConfigError, MaterialError
+from scenekit.materials.conditions import EvidenceCondition
 from scenekit.materials.itu import ItuTable, load_itu_table
 from scenekit.resources import material_tables_dir
+from scenekit.scene.model import Evidence
 from scenekit.tomlfile import parse_toml, read_limited_text
 
 __all__ = [
@@ -129,6 +131,8 @@ class NamingRule:
     description: str
     source: str
     """The file the rule came from."""
+    when: EvidenceCondition | None = None
+    """Evidence the object must show as well (``materials.conditions``); None: names only."""
 
     @property
     def is_default(self) -> bool:
@@ -151,6 +155,7 @@ class NamingRule:
             "materials": list(self.materials),
             "thickness_m": self.thickness_m,
             "description": self.description,
+            **({"when": self.when.content()} if self.when is not None else {}),
         }
 
 
@@ -183,8 +188,10 @@ class NamingRules:
     def __repr__(self) -> str:
         return f"NamingRules({len(self.rules)} rules, fingerprint={self.fingerprint()[:12]})"
 
-    def matches(self, name: str) -> Iterator[RuleMatch]:
+    def matches(self, name: str, evidence: Evidence | None = None) -> Iterator[RuleMatch]:
         """Every rule that matches ``name``, in order, each with its first matching pattern.
+
+        A rule with a ``when`` condition matches only where ``evidence`` satisfies it.
 
         A pattern is searched in ``normalise_name(name)`` and, where that differs, in the
         same form with its numeric suffix kept (``obj_17``), so ``^obj_17$`` can single out
@@ -194,15 +201,17 @@ class NamingRules:
             dict.fromkeys((normalise_name(name), normalise_name(name, strip_suffix=False)))
         )
         for rule, patterns in self._compiled:
+            if rule.when is not None and not rule.when.holds(evidence):
+                continue
             hit = next((text for text, regex in patterns if any(map(regex.search, keys))), None)
             if hit is not None:
                 yield RuleMatch(rule=rule, pattern=hit)
 
-    def match(self, name: str) -> RuleMatch | None:
-        """The first rule (in order) with a pattern that matches the normalised ``name``."""
-        return next(self.matches(name), None)
+    def match(self, name: str, evidence: Evidence | None = None) -> RuleMatch | None:
+        """The first rule (in order) whose pattern matches ``name`` and whose ``when`` holds."""
+        return next(self.matches(name, evidence), None)
 
-    def category_of(self, name: str) -> str | None:
+    def category_of(self, name: str, evidence: Evidence | None = None) -> str | None:
         """The category of ``name``; None if no rule matches.
 
         Usually the first match's category. If that is ``other`` (the rule names a material
@@ -210,7 +219,7 @@ class NamingRules:
         category is used where one is more specific, so ``wall-itu_brick`` is a ``wall``.
         """
         first: str | None = None
-        for found in self.matches(name):
+        for found in self.matches(name, evidence):
             if found.rule.category != "other":
                 return found.rule.category
             first = first or found.rule.category
@@ -245,6 +254,7 @@ class _RuleModel(BaseModel):
     materials: list[StrictStr]
     thickness_m: Annotated[float, Strict(), Field(allow_inf_nan=False)]
     description: StrictStr = ""
+    when: EvidenceCondition | None = None
 
 
 class _FileModel(BaseModel):
@@ -295,6 +305,13 @@ def _pydantic_problem(exc: ValidationError, allowed: Sequence[str]) -> tuple[str
     err = exc.errors()[0]
     field = ".".join(str(part) for part in err["loc"])
     if err["type"] == "extra_forbidden":
+        if len(err["loc"]) > 1 and err["loc"][0] == "when":
+            key = str(err["loc"][-1])
+            keys = tuple(EvidenceCondition.model_fields)
+            return (
+                f'when: unknown key "{key}"{_suggest(key, keys)}',
+                f"evidence keys: {', '.join(keys)}",
+            )
         key = str(err["loc"][0])
         return f'unknown key "{key}"{_suggest(key, allowed)}', f"allowed keys: {', '.join(allowed)}"
     if err["type"] == "missing":
@@ -378,6 +395,7 @@ def _build_rule(
         thickness_m=thickness,
         description=model.description,
         source=source,
+        when=model.when,
     )
 
 

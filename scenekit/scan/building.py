@@ -28,7 +28,7 @@ from scenekit.scan.geometry import (
     wall_rectangles,
 )
 
-__all__ = ["Building", "Opening", "Solid", "Wall", "make_building"]
+__all__ = ["Building", "Opening", "Solid", "Wall", "make_building", "wall_material"]
 
 SURFACE_MATERIALS = ("concrete", "plaster", "glass", "wood", "furniture", "ground")
 
@@ -106,6 +106,11 @@ def _wall_box(wall: Wall, rect: Rect, extend: float) -> tuple[F64, I64]:
     lo = np.min(corners, axis=0)
     hi = np.max(corners, axis=0)
     return box_mesh((lo[0], lo[1], rect.z0), (hi[0], hi[1], rect.z1))
+
+
+def wall_material(wall: Wall) -> str:
+    """The surface material of a generated wall: exterior concrete, interior plaster."""
+    return "concrete" if wall.exterior else "plaster"
 
 
 def make_building(
@@ -189,7 +194,7 @@ def make_building(
     for k, wall in enumerate(walls):
         # interior walls stop at the faces of the walls they meet; exterior ones overlap corners
         pieces = wall_rectangles(0.0, wall.length, 0.0, h, [o.rect for o in wall.openings])
-        material = "concrete" if wall.exterior else "plaster"
+        material = wall_material(wall)
         extend = 0.1 if wall.exterior else -0.06
         for rect in pieces:
             b.solids.append(Solid(material, *_wall_box(wall, rect, extend)))

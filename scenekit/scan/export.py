@@ -6,12 +6,13 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
 
 from scenekit.errors import MaterialError
 from scenekit.scan.geometry import F64, I64
 from scenekit.scene.model import Evidence, Scene, SceneObject
 
-__all__ = ["named_scene", "write_named_scene"]
+__all__ = ["named_scene", "scene_meshes", "write_named_scene"]
 
 
 def named_scene(
@@ -78,9 +79,15 @@ def write_named_scene(
         source=source,
         evidence=evidence,
     )
-    meshes = {
+    write_scene_dir(scene, scene_meshes(objects), out, overwrite=overwrite, progress=progress)
+    return scene
+
+
+def scene_meshes(
+    objects: Mapping[str, tuple[str, F64, I64]],
+) -> dict[str, tuple[npt.NDArray[np.float32], I64]]:
+    """The meshes of named ``objects`` as the scene-dir writer takes them (float32 vertices)."""
+    return {
         name: (np.asarray(v, dtype=np.float32), np.asarray(f, dtype=np.int64))
         for name, (_, v, f) in objects.items()
     }
-    write_scene_dir(scene, meshes, out, overwrite=overwrite, progress=progress)
-    return scene

@@ -15,10 +15,10 @@ import numpy as np
 from scenekit.scan.align import Alignment, GlobalCloud, align_bundle, map_points
 from scenekit.scan.bundle import Bundle, read_bundle
 from scenekit.scan.config import CleanConfig, ReconstructConfig, StructureConfig
+from scenekit.scan.evidence import object_evidence, wall_intensity
 from scenekit.scan.geometry import F64, I64, transform_points
 from scenekit.scan.plausibility import PlausibilityFinding, check_structure
 from scenekit.scan.structure import Structure, extract_structure, ransac_plane
-from scenekit.scene.model import Evidence
 
 __all__ = ["ReconstructResult", "clean_cloud", "reconstruct", "remove_dynamic", "voxel_average"]
 
@@ -406,15 +406,17 @@ def _reconstruct(
             done[0] += 1
             upd(done[0], len(objects))
 
-        evidence = {
-            name: Evidence(thickness_m=round(w.thickness, 4), both_faces=w.both_faces)
-            for name, w in structure.wall_names.items()
-            if name in objects
-        }
-        if structure.ceiling_inferred is not None:
-            for name, (cat, _, _) in objects.items():
-                if cat == "ceiling":
-                    evidence[name] = Evidence(inferred=structure.ceiling_inferred)
+        band = None
+        if gcloud.intensity is not None:
+            band = wall_intensity(
+                structure.wall_names,
+                gcloud.points[sel],
+                gcloud.origins[gcloud.scan_id[sel]],
+                gcloud.intensity[sel],
+                structure.floor_z,
+                structure.ceiling_z,
+            )
+        evidence = object_evidence(structure, band)
         write_named_scene(
             objects,
             out,
@@ -459,9 +461,15 @@ def _reconstruct(
         "ceiling_inferred": structure.ceiling_inferred,
         "plausibility": [f.to_json() for f in findings],
         "walls": [
-            {"length_m": w.length(), "thickness_m": w.thickness, "both_faces": w.both_faces}
+            {
+                "length_m": w.length(),
+                "thickness_m": w.thickness,
+                "both_faces": w.both_faces,
+                "exterior": w.exterior,
+            }
             for w in structure.walls
         ],
+        "evidence": {name: e.model_dump(exclude_none=True) for name, e in evidence.items()},
     }
     if report:
         t = time.perf_counter()

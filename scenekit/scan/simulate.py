@@ -27,8 +27,16 @@ from scenekit.errors import ConfigError
 from scenekit.scan.building import Building, make_building
 from scenekit.scan.bundle import Extrinsics, ImuData, PoseSeries, Scan, write_bundle
 from scenekit.scan.geometry import F64, log_so3
+from scenekit.scene.model import Provenance, Scene
 
-__all__ = ["GRAVITY", "SimConfig", "Trajectory", "make_trajectory", "simulate_bundle"]
+__all__ = [
+    "GRAVITY",
+    "SimConfig",
+    "Trajectory",
+    "ground_truth_scene",
+    "make_trajectory",
+    "simulate_bundle",
+]
 
 GRAVITY = np.array([0.0, 0.0, -9.81])  # [m/s^2], world frame, Z up
 REFLECTIVITY = {
@@ -303,6 +311,45 @@ class _Lidar:
         )
 
 
+ITU_OF_SURFACE = {"concrete": "concrete", "plaster": "plasterboard"}
+"""The ITU material of each generated wall surface (``building.wall_material``)."""
+
+
+def ground_truth_scene(b: Building) -> Scene:
+    """The named GT scene: naming-rule materials, then each wall's true material and thickness.
+
+    The walls' truth (exterior concrete, interior plaster, their thickness) is written as a
+    ``source`` decision, so a twin's evidence-based materials are compared with the truth,
+    not with the same rules applied twice.
+    """
+    from scenekit.scan.building import wall_material
+    from scenekit.scan.export import named_scene
+
+    scene = named_scene(b.objects, generator="scenekit scan simulate")
+    truth = {f"wall_{k:03d}": w for k, w in enumerate(b.walls)}
+    objects = []
+    for obj in scene.objects:
+        w = truth.get(obj.name)
+        if w is not None and obj.material is not None:
+            itu = ITU_OF_SURFACE[wall_material(w)]
+            side = "exterior" if w.exterior else "interior"
+            obj = obj.model_copy(
+                update={
+                    "material": obj.material.model_copy(
+                        update={"itu_type": itu, "thickness_m": w.thickness}
+                    ),
+                    "provenance": Provenance(
+                        decided_by="source",
+                        rule="ground-truth",
+                        detail=f"scan simulate's building: {side} wall, {itu} {w.thickness:g} m",
+                    ),
+                    "material_name": None,
+                }
+            )
+        objects.append(obj)
+    return scene.model_copy(update={"objects": tuple(objects)})
+
+
 def simulate_bundle(
     out: Path,
     cfg: SimConfig,
@@ -314,9 +361,9 @@ def simulate_bundle(
 
     Returns a summary (scans, points, duration [s], path length [m]).
     """
-    from scenekit.scan.export import write_named_scene
+    from scenekit.scan.export import scene_meshes
     from scenekit.scene.mesh_io import write_ply
-    from scenekit.scene.model import Evidence
+    from scenekit.scene.scenedir import write_scene_dir
 
     rng = np.random.default_rng(cfg.seed)
     b = make_building(cfg.rooms, furniture=cfg.furniture, partition_m=cfg.partition_m)
@@ -354,14 +401,7 @@ def simulate_bundle(
         gtd.mkdir(exist_ok=True)
         v, f = b.solid_mesh()
         write_ply(gtd / "mesh.ply", v.astype(np.float32), f, atomic=False)
-        # the GT twin carries each wall's true thickness: the evidence of a perfect scan
-        truth = {
-            f"wall_{k:03d}": Evidence(thickness_m=w.thickness, both_faces=True)
-            for k, w in enumerate(b.walls)
-        }
-        write_named_scene(
-            b.objects, gtd / "scene", generator="scenekit scan simulate", evidence=truth
-        )
+        write_scene_dir(ground_truth_scene(b), scene_meshes(b.objects), gtd / "scene")
         walls = [
             {
                 "origin": list(w.origin),

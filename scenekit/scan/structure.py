@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from scipy.spatial import cKDTree
 
 from scenekit.scan.config import StructureConfig
 from scenekit.scan.geometry import (
@@ -62,6 +63,8 @@ class WallModel:
     thickness: float
     both_faces: bool
     openings: list[tuple[str, Rect]] = field(default_factory=list)
+    exterior: bool | None = None
+    """Whether the wall bounds the building (floor on one side only); None: not decided."""
 
     @property
     def direction(self) -> F64:
@@ -197,6 +200,28 @@ def _split_face(normal: F64, pts: F64, cfg: StructureConfig, origins: F64 | None
             )
         )
     return faces
+
+
+def _is_exterior(wall: WallModel, floor: cKDTree | None, probe_m: float = 0.6) -> bool | None:
+    """Floor on one side of the wall only (it bounds the building), or on both (interior).
+
+    Probes ``probe_m`` [m] beyond each face at points along the wall look for observed floor
+    within 0.3 m; a side with floor at under 20 % of its probes is outside. None when
+    neither side has floor (nothing to decide from).
+    """
+    if floor is None or wall.length() <= 0:
+        return None
+    u = np.linspace(wall.u0, wall.u1, 12)[1:-1]
+    base = wall.origin[:2] + u[:, None] * wall.direction[:2]
+    reach = 0.5 * wall.thickness + probe_m
+    sides = []
+    for sign in (1.0, -1.0):
+        probes = base + sign * reach * wall.normal[:2]
+        near = floor.query_ball_point(probes, r=0.3, return_length=True)
+        sides.append(float(np.mean(np.asarray(near) > 0)))
+    if max(sides) < 0.2:
+        return None
+    return min(sides) < 0.2
 
 
 def _wall_top(
@@ -679,8 +704,10 @@ def extract_structure(
     objects["ceiling_000"] = ("ceiling", *quad_mesh(ceil_v))
     n_win = n_door = 0
     wall_names: dict[str, WallModel] = {}
+    floor_tree = cKDTree(floor_pts[:, :2]) if len(floor_pts) else None
     for k, w in enumerate(sorted(walls, key=_wall_order)):
         wall_names[f"wall_{k:03d}"] = w
+        w.exterior = _is_exterior(w, floor_tree)
         if r_o is not None:
             w.openings = _openings(w, r_p, r_o, floor_z, ceiling_z, cfg)
         rects = wall_rectangles(w.u0, w.u1, floor_z, ceiling_z, [r for _, r in w.openings])

@@ -20,7 +20,7 @@ SCHEMA_VERSION = 2
 NAME_PATTERN = re.compile(r"^[^\x00-\x1f/\\:*?\"<>|]{1,200}$")
 """Object names must be usable as file names (``meshes/<name>.ply``) on every OS."""
 
-DecidedBy = Literal["source", "rule", "checker", "user", "default"]
+DecidedBy = Literal["source", "rule", "evidence", "checker", "user", "default"]
 
 
 class _Strict(BaseModel):
@@ -79,6 +79,20 @@ class Evidence(_Strict):
     inferred: str | None = Field(
         None, description="why the object's geometry is inferred rather than observed"
     )
+    exterior: bool | None = Field(
+        None, description="the wall bounds the building (observed floor on one side only)"
+    )
+    height_m: float | None = Field(None, ge=0, description="floor to ceiling where it stands [m]")
+    area_m2: float | None = Field(None, ge=0, description="surface area, openings cut out [m^2]")
+    openings: int | None = Field(None, ge=0, description="windows and doors cut into it")
+    intensity_rel: float | None = Field(
+        None,
+        ge=0,
+        description="median LiDAR return intensity, incidence-corrected, relative to the "
+        "median over the building's walls (1.0 = average)",
+    )
+    intensity_rel_p10: float | None = Field(None, ge=0, description="10th percentile of the same")
+    intensity_rel_p90: float | None = Field(None, ge=0, description="90th percentile of the same")
 
     @property
     def measured_thickness_m(self) -> float | None:

@@ -90,10 +90,16 @@ def test_every_object_named_and_material_by_rule(
     for obj in scene.objects:
         assert NAME.match(obj.name), obj.name
         assert obj.material is not None and obj.provenance is not None
-        assert obj.provenance.decided_by == "rule"
-    mats = {o.name.split("_")[0]: o.material.itu_type for o in scene.objects if o.material}
-    assert mats["window"] == "glass"
-    assert mats["wall"] in {"concrete", "plasterboard", "brick"}
+        assert obj.provenance.decided_by in ("rule", "evidence")
+    mats = {o.name: o.material.itu_type for o in scene.objects if o.material}
+    assert {m for n, m in mats.items() if n.startswith("window")} == {"glass"}
+    # walls by evidence: the one interior partition (0.12 m plaster, floor on both sides) is
+    # plasterboard, the exterior walls (floor on one side only) concrete
+    walls = {o.name: o for o in scene.objects if o.category == "wall"}
+    interior = [n for n, o in walls.items() if o.evidence and o.evidence.exterior is False]
+    assert len(interior) == 1 and mats[interior[0]] == "plasterboard"
+    assert walls[interior[0]].provenance.decided_by == "evidence"  # type: ignore[union-attr]
+    assert {mats[n] for n in walls if n not in interior} == {"concrete"}
     # the interior wall (0.12 m, seen from both sides) carries its measured thickness
     measured = [
         o.material.thickness_m

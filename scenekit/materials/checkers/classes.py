@@ -205,7 +205,7 @@ def _decided(obj: SceneObject) -> str:
     prov = obj.provenance
     if prov is None:
         return "none"
-    if prov.decided_by in ("rule", "checker") and prov.rule:
+    if prov.decided_by in ("rule", "evidence", "checker") and prov.rule:
         return f"{prov.decided_by}:{clean_text(prov.rule, 64)}"
     return prov.decided_by
 

@@ -42,7 +42,7 @@ MAX_REQUEST_CHARS = 24_000
 """Budget for the class lines of one request (the rest of the prompt comes on top)."""
 PROVENANCE_DETAIL_CHARS = 200
 NEVER_OVERRIDE = ("user",)
-OVERRIDE_ONLY = ("rule", "source")
+OVERRIDE_ONLY = ("rule", "evidence", "source")
 
 Status = Literal["proposed", "agrees", "low-confidence", "no-answer", "failed", "not-asked"]
 

@@ -11,8 +11,8 @@
         <string name="type" value="glass"/>
         <float name="thickness" value="0.01"/>
     </bsdf>
-    <bsdf type="itu-radio-material" id="concrete-120mm">
-        <string name="type" value="concrete"/>
+    <bsdf type="itu-radio-material" id="plasterboard">
+        <string name="type" value="plasterboard"/>
         <float name="thickness" value="0.12"/>
     </bsdf>
     <bsdf type="itu-radio-material" id="wood">
@@ -76,7 +76,7 @@
     <shape type="ply" id="mesh-wall_004">
         <string name="filename" value="meshes/wall_004.ply"/>
         <boolean name="face_normals" value="true"/>
-        <ref id="concrete-120mm" name="bsdf"/>
+        <ref id="plasterboard" name="bsdf"/>
     </shape>
     <shape type="ply" id="mesh-door_000">
         <string name="filename" value="meshes/door_000.ply"/>
@@ -96,12 +96,12 @@
     <shape type="ply" id="mesh-wall_005">
         <string name="filename" value="meshes/wall_005.ply"/>
         <boolean name="face_normals" value="true"/>
-        <ref id="concrete-120mm" name="bsdf"/>
+        <ref id="plasterboard" name="bsdf"/>
     </shape>
     <shape type="ply" id="mesh-wall_006">
         <string name="filename" value="meshes/wall_006.ply"/>
         <boolean name="face_normals" value="true"/>
-        <ref id="concrete-120mm" name="bsdf"/>
+        <ref id="plasterboard" name="bsdf"/>
     </shape>
     <shape type="ply" id="mesh-furniture_000">
         <string name="filename" value="meshes/furniture_000.ply"/>

@@ -1,0 +1,128 @@
+"""Material rules on evidence: a thin interior wall is plasterboard, a user rule and a site win."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from scenekit.errors import ConfigError
+from scenekit.materials.assign import assign_materials
+from scenekit.materials.itu import load_itu_table
+from scenekit.materials.rules import load_naming_rules
+from scenekit.scene.model import Evidence, Scene, SceneObject
+
+THIN_INTERIOR = Evidence(thickness_m=0.12, both_faces=True, exterior=False, intensity_rel=1.4)
+THICK_EXTERIOR = Evidence(thickness_m=0.2, both_faces=False, exterior=True, intensity_rel=0.85)
+THICK_INTERIOR = Evidence(thickness_m=0.25, both_faces=True, exterior=False)
+
+# (name, evidence, rule id that must decide)
+EVIDENCE_CASES: list[tuple[str, Evidence | None, str]] = [
+    ("wall_003", THIN_INTERIOR, "wall-interior-partition"),
+    ("wall_000", THICK_EXTERIOR, "wall"),
+    ("wall_007", THICK_INTERIOR, "wall"),
+    ("wall_001", None, "wall"),  # no evidence: the name-only rule
+    # one face seen: the thickness is not measured, so "under 16 cm" cannot be shown
+    ("wall_002", Evidence(thickness_m=0.12, both_faces=False, exterior=False), "wall"),
+    ("Ziegelwand", THIN_INTERIOR, "wall-brick"),  # an informative name beats evidence
+    ("window_000", THIN_INTERIOR, "window"),
+]
+
+
+def _scene(*objs: tuple[str, Evidence | None]) -> Scene:
+    return Scene(
+        objects=tuple(SceneObject(name=n, mesh=f"meshes/{n}.ply", evidence=e) for n, e in objs)
+    )
+
+
+@pytest.mark.parametrize(("name", "evidence", "rule_id"), EVIDENCE_CASES)
+def test_default_rules_on_evidence(name: str, evidence: Evidence | None, rule_id: str) -> None:
+    found = load_naming_rules().match(name, evidence)
+    assert found is not None and found.rule.id == rule_id
+
+
+def test_thin_interior_partition_becomes_plasterboard_with_provenance() -> None:
+    table = load_itu_table()
+    res = assign_materials(
+        _scene(("wall_003", THIN_INTERIOR), ("wall_000", THICK_EXTERIOR)),
+        load_naming_rules(table=table),
+        table,
+        3.5e9,
+    )
+    thin, thick = res.scene.object("wall_003"), res.scene.object("wall_000")
+    assert thin.material is not None and thin.material.itu_type == "plasterboard"
+    assert thin.material.thickness_m == 0.12  # measured, not the rule's typical value
+    assert thin.provenance is not None and thin.provenance.decided_by == "evidence"
+    assert "evidence exterior=false, thickness 0.12 m <= 0.16" in thin.provenance.detail
+    assert thick.material is not None and thick.material.itu_type == "concrete"
+    assert thick.provenance is not None and thick.provenance.decided_by == "rule"
+
+
+def test_user_rule_on_evidence_overrides_the_default(tmp_path: Path) -> None:
+    """A site whose bright interior walls are brick: the user's evidence rule comes first."""
+    rules_file = tmp_path / "site.toml"
+    rules_file.write_text(
+        "version = 1\n[[rule]]\n"
+        'id = "bright-interior-brick"\ncategory = "wall"\nmaterials = ["brick"]\n'
+        'thickness_m = 0.115\ndescription = "bright interior walls are brick here"\n'
+        "patterns = ['^wall_']\nwhen = { exterior = false, intensity_min = 1.2 }\n"
+    )
+    table = load_itu_table()
+    rules = load_naming_rules([rules_file], table=table)
+    res = assign_materials(
+        _scene(("wall_003", THIN_INTERIOR), ("wall_000", THICK_EXTERIOR)), rules, table, 3.5e9
+    )
+    brick = res.scene.object("wall_003")
+    assert brick.material is not None and brick.material.itu_type == "brick"
+    assert brick.provenance is not None and brick.provenance.rule == "bright-interior-brick"
+    assert "intensity 1.4 >= 1.2" in brick.provenance.detail
+    # a user rule states its thickness explicitly: it beats the measured 0.12 m
+    assert brick.material.thickness_m == 0.115
+    assert res.scene.object("wall_000").material.itu_type == "concrete"  # type: ignore[union-attr]
+
+
+def test_bad_when_table_is_a_positioned_config_error(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text(
+        "version = 1\n[[rule]]\n"
+        'id = "x"\ncategory = "wall"\nmaterials = ["brick"]\nthickness_m = 0.1\n'
+        "patterns = ['^wall_']\nwhen = { exterior = false, thikness_max_m = 0.1 }\n"
+    )
+    with pytest.raises(
+        ConfigError,
+        match=r'rule #1 \(id "x"\): when: unknown key "thikness_max_m"; did you mean "thickness_max_m"',
+    ):
+        load_naming_rules([bad])
+
+
+def test_materials_explain_says_why(tmp_path: Path) -> None:
+    import json
+
+    import numpy as np
+    from typer.testing import CliRunner
+
+    from scenekit.cli.main import app
+    from scenekit.scan.export import write_named_scene
+
+    quad = (
+        np.array([[0, 0, 0], [4, 0, 0], [4, 0, 2.6], [0, 0, 2.6]], float),
+        np.array([[0, 1, 2], [0, 2, 3]]),
+    )
+    out = tmp_path / "scene"
+    write_named_scene(
+        {"wall_003": ("wall", *quad), "wall_000": ("wall", *quad)},
+        out,
+        evidence={"wall_003": THIN_INTERIOR, "wall_000": THICK_EXTERIOR},
+    )
+    res = CliRunner().invoke(app, ["materials", "explain", str(out), "wall_003"])
+    assert res.exit_code == 0, res.output
+    assert "plasterboard, 0.12 m" in res.output
+    assert "decided by: evidence (rule wall-interior-partition)" in res.output
+    assert "rule applies when: exterior = false, thickness_max_m = 0.16" in res.output
+    assert "intensity_rel: 1.4" in res.output
+    res = CliRunner().invoke(
+        app, ["materials", "explain", str(out / "scene.xml"), "wall_000", "--json"]
+    )
+    assert res.exit_code == 0 and json.loads(res.stdout)["decided_by"] == "rule"
+    res = CliRunner().invoke(app, ["materials", "explain", str(out), "wal_03"])
+    assert res.exit_code == 2 and "did you mean wall_003" in res.output
