@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -11,6 +12,10 @@ from scenekit.materials.assign import assign_materials
 from scenekit.materials.itu import load_itu_table
 from scenekit.materials.rules import load_naming_rules
 from scenekit.scene.model import Evidence, Scene, SceneObject
+
+from .test_checker_support import chat_server
+
+__all__ = ["chat_server"]  # the loopback chat-completions fixture
 
 THIN_INTERIOR = Evidence(thickness_m=0.12, both_faces=True, exterior=False, intensity_rel=1.4)
 THICK_EXTERIOR = Evidence(thickness_m=0.2, both_faces=False, exterior=True, intensity_rel=0.85)
@@ -126,3 +131,48 @@ def test_materials_explain_says_why(tmp_path: Path) -> None:
     assert res.exit_code == 0 and json.loads(res.stdout)["decided_by"] == "rule"
     res = CliRunner().invoke(app, ["materials", "explain", str(out), "wal_03"])
     assert res.exit_code == 2 and "did you mean wall_003" in res.output
+
+
+def test_checker_request_carries_the_evidence(chat_server: Any, tmp_path: Path) -> None:
+    """Numbered walls split by evidence; one request; the body holds each group's evidence."""
+    from scenekit.materials.checkers.cache import AnswerCache
+    from scenekit.materials.checkers.openai_chat import OpenAIChecker
+    from scenekit.materials.checkers.review import review_scene
+
+    from .test_checker_support import Reply, classes_in, completion, fast_config
+
+    server = chat_server(lambda body, i: Reply(body=completion('{"classes": []}')))
+    table = load_itu_table()
+    rules = load_naming_rules(table=table)
+    scene = assign_materials(
+        _scene(
+            ("wall_001", THIN_INTERIOR),
+            ("wall_002", THIN_INTERIOR),
+            ("wall_000", THICK_EXTERIOR),
+            ("wall_003", THICK_EXTERIOR),
+            ("floor_000", None),
+        ),
+        rules,
+        table,
+        3.5e9,
+    ).scene
+    review_scene(
+        scene,
+        OpenAIChecker(fast_config(server.url)),
+        table=table,
+        rules=rules,
+        frequency_hz=3.5e9,
+        cache=AnswerCache(tmp_path / "cache"),
+    )
+    assert len(server.requests) == 1  # one batch of classes, as without evidence
+    classes = list(classes_in(server.requests[0]).values())
+    walls = {c["evidence"]["group"]: c for c in classes if c["stem"] == "wall"}
+    assert set(walls) == {"interior, under 16 cm", "exterior, thickness not measured"}
+    thin = walls["interior, under 16 cm"]
+    assert thin["count"] == 2 and thin["evidence"]["measured_thickness_m"] == 0.12
+    assert thin["evidence"]["lidar_intensity"].startswith("bright (1.40")
+    assert len(thin["current"]) == 1 and "plasterboard" in thin["current"][0]
+    assert walls["exterior, thickness not measured"]["evidence"]["lidar_intensity"].startswith(
+        "average"
+    )
+    assert "evidence" not in next(c for c in classes if c["stem"] == "floor")

@@ -22,7 +22,7 @@ import numpy as np
 
 from scenekit.errors import ScenekitError
 from scenekit.materials.rules import normalise_name
-from scenekit.scene.model import Scene, SceneObject
+from scenekit.scene.model import Evidence, Scene, SceneObject
 
 __all__ = [
     "MAX_NAME_CHARS",
@@ -155,6 +155,8 @@ class NameClass:
     """who decided the current materials: ``rule:<id>``, ``user``, ``default``, ..."""
     categories: tuple[str, ...]
     geometry: GeometryHints | None
+    evidence: dict[str, object] | None = None
+    """What the scan measured about the members (``evidence_summary``); None: nothing."""
 
     @property
     def count(self) -> int:
@@ -190,6 +192,8 @@ class NameClass:
             out["category"] = list(self.categories)
         if self.geometry is not None:
             out["geometry"] = self.geometry.as_dict()
+        if self.evidence is not None:
+            out["evidence"] = self.evidence
         return out
 
     def text(self) -> str:
@@ -236,13 +240,56 @@ def mesh_loader(meshes: Mapping[str, object]) -> MeshLoader:
     return load
 
 
+def evidence_band(ev: Evidence | None) -> str:
+    """The evidence group of an object: side and measured thickness (``""`` without evidence).
+
+    Numbered objects (``wall_###``) share one name stem; split by this band, the checker
+    judges thin interior partitions and thick exterior walls as separate classes.
+    """
+    if ev is None or (ev.exterior is None and ev.thickness_m is None):
+        return ""
+    side = {True: "exterior", False: "interior", None: "side unknown"}[ev.exterior]
+    t = ev.measured_thickness_m
+    if t is None:
+        thick = "thickness not measured"
+    else:
+        thick = "under 16 cm" if t < 0.16 else "16-25 cm" if t < 0.25 else "25 cm or more"
+    return f"{side}, {thick}"
+
+
+def evidence_summary(objs: Sequence[SceneObject]) -> dict[str, object] | None:
+    """Median/total evidence of a class's members, as the prompt shows it (None: none)."""
+    evs = [o.evidence for o in objs if o.evidence is not None]
+    if not evs or not evidence_band(evs[0]):
+        return None
+    out: dict[str, object] = {"group": evidence_band(evs[0])}
+    measured = [e.measured_thickness_m for e in evs if e.measured_thickness_m is not None]
+    if measured:
+        out["measured_thickness_m"] = round(statistics.median(measured), 3)
+    inten = [e.intensity_rel for e in evs if e.intensity_rel is not None]
+    if inten:
+        level = statistics.median(inten)
+        band = "dark" if level < 0.8 else "bright" if level > 1.2 else "average"
+        out["lidar_intensity"] = f"{band} ({level:.2f} x the building's walls)"
+    area = [e.area_m2 for e in evs if e.area_m2 is not None]
+    if area:
+        out["area_m2"] = round(sum(area), 1)
+    heights = [e.height_m for e in evs if e.height_m is not None]
+    if heights:
+        out["height_m"] = round(statistics.median(heights), 2)
+    return out
+
+
 def build_classes(scene: Scene, load_mesh: MeshLoader | None = None) -> list[NameClass]:
-    """Group the scene's objects into name classes, in order of first appearance."""
-    groups: dict[str, list[SceneObject]] = {}
+    """Group the scene's objects into name classes, in order of first appearance.
+
+    Objects with reconstruction evidence are split further by :func:`evidence_band`.
+    """
+    groups: dict[tuple[str, str], list[SceneObject]] = {}
     for obj in scene.objects:
-        groups.setdefault(_stem(obj.name), []).append(obj)
+        groups.setdefault((_stem(obj.name), evidence_band(obj.evidence)), []).append(obj)
     out: list[NameClass] = []
-    for i, (stem, objs) in enumerate(groups.items(), 1):
+    for i, ((stem, _band), objs) in enumerate(groups.items(), 1):
         labels = [o.material.label() if o.material else "none" for o in objs]
         deciders = [_decided(o) for o in objs]
         categories = [o.category for o in objs if o.category]
@@ -262,6 +309,7 @@ def build_classes(scene: Scene, load_mesh: MeshLoader | None = None) -> list[Nam
                 decided_by=tuple(dict.fromkeys(deciders)),
                 categories=tuple(dict.fromkeys(categories)),
                 geometry=_combine(parts),
+                evidence=evidence_summary(objs),
             )
         )
     return out
