@@ -89,7 +89,7 @@ def test_plugin_answers_are_validated_too(plugin: None, scene_dir: Path, tmp_pat
     assert (
         "Chair.002" not in metal and len(metal) == len(scene.objects) - 1
     )  # a person's choice stays
-    assert scene.object("obj_17").provenance.rule == "echo:plain:material-check-1"  # type: ignore[union-attr]
+    assert scene.object("obj_17").provenance.rule == "echo:plain:material-check-2"  # type: ignore[union-attr]
 
 
 def test_unknown_checker_is_a_one_line_error(scene_dir: Path) -> None:
@@ -120,7 +120,7 @@ def test_config_file(tmp_path: Path) -> None:
 
 def test_prompts_are_files_with_a_version(tmp_path: Path) -> None:
     p = load_prompts()
-    assert p.version == "material-check-1"
+    assert p.version == "material-check-2"
     assert (prompts_dir() / "material_check.system.md").read_text(encoding="utf-8") == p.system
     for name in ("material_check.toml", "material_check.system.md", "material_check.user.md"):
         (tmp_path / name).write_text(

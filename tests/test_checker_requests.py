@@ -121,7 +121,7 @@ def test_cache_key_covers_model_and_prompt_version(chat_server: Server, tmp_path
     review(OpenAIChecker(fast_config(server.url, model="other-model")), scene, cache=cache)
     assert len(server.requests) == 4
     p = load_prompts()
-    bumped = PromptTemplates(version="material-check-2", system=p.system, user=p.user)
+    bumped = PromptTemplates(version="material-check-3", system=p.system, user=p.user)
     review(OpenAIChecker(fast_config(server.url)), scene, cache=cache, prompts=bumped)
     assert len(server.requests) == 6
     # failures are never cached

@@ -176,3 +176,73 @@ def test_checker_request_carries_the_evidence(chat_server: Any, tmp_path: Path) 
         "average"
     )
     assert "evidence" not in next(c for c in classes if c["stem"] == "floor")
+
+
+SITE = (
+    "version = 1\n[site]\n"
+    'description = "steel frame, brick infill partitions, precast concrete facade"\n'
+    'interior_walls = "brick"\n'
+)
+
+
+def test_site_file_changes_the_outcome(tmp_path: Path) -> None:
+    site = tmp_path / "site.toml"
+    site.write_text(SITE)
+    table = load_itu_table()
+    scene = _scene(("wall_003", THIN_INTERIOR), ("wall_000", THICK_EXTERIOR), ("Wall.9", None))
+    before = assign_materials(scene, load_naming_rules(table=table), table, 3.5e9).scene
+    rules = load_naming_rules([site], table=table)
+    after = assign_materials(scene, rules, table, 3.5e9).scene
+    assert before.object("wall_003").material.itu_type == "plasterboard"  # type: ignore[union-attr]
+    wall = after.object("wall_003")
+    assert wall.material is not None and wall.material.itu_type == "brick"
+    assert wall.material.thickness_m == 0.12  # measured: a site rule's thickness is typical
+    assert wall.provenance is not None and wall.provenance.rule == "site-interior-walls"
+    assert wall.provenance.decided_by == "evidence"
+    # the site says nothing about exterior walls, and a name without evidence keeps its rule
+    assert after.object("wall_000").material.itu_type == "concrete"  # type: ignore[union-attr]
+    assert after.object("Wall.9").material.itu_type == "concrete"  # type: ignore[union-attr]
+    assert rules.site.startswith("steel frame")
+    assert rules.fingerprint() != load_naming_rules(table=table).fingerprint()
+
+
+def test_site_with_unknown_material_or_key_is_a_config_error(tmp_path: Path) -> None:
+    bad = tmp_path / "site.toml"
+    bad.write_text('version = 1\n[site]\ninterior_walls = "drywal"\n')
+    with pytest.raises(ConfigError, match=r"site.interior_walls: .*drywal"):
+        load_naming_rules([bad])
+    bad.write_text('version = 1\n[site]\ninteriour_walls = "brick"\n')
+    with pytest.raises(
+        ConfigError, match=r'site: unknown key "interiour_walls"; did you mean "interior_walls"'
+    ):
+        load_naming_rules([bad])
+
+
+def test_checker_request_carries_the_site(chat_server: Any, tmp_path: Path) -> None:
+    from scenekit.materials.checkers.cache import AnswerCache
+    from scenekit.materials.checkers.openai_chat import OpenAIChecker
+    from scenekit.materials.checkers.review import review_scene
+
+    from .test_checker_support import Reply, completion, fast_config, user_text
+
+    site = tmp_path / "site.toml"
+    site.write_text(SITE)
+    server = chat_server(lambda body, i: Reply(body=completion('{"classes": []}')))
+    table = load_itu_table()
+    rules = load_naming_rules([site], table=table)
+    scene = assign_materials(_scene(("wall_003", THIN_INTERIOR)), rules, table, 3.5e9).scene
+    review_scene(
+        scene,
+        OpenAIChecker(fast_config(server.url)),
+        table=table,
+        rules=rules,
+        frequency_hz=3.5e9,
+        cache=AnswerCache(tmp_path / "cache"),
+    )
+    text = user_text(server.requests[0])
+    assert '"steel frame, brick infill partitions, precast concrete facade"' in text
+    assert "- site-interior-walls: wall; brick; 0.12 m; when exterior=false" in text
+    assert (
+        "- wall-interior-partition: wall; plasterboard, concrete; 0.12 m; when exterior=false, thickness_max_m=0.16"
+        in text
+    )

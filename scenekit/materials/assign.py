@@ -28,13 +28,14 @@ class AssignResult:
 def slab_thickness(obj: SceneObject, rule: NamingRule) -> tuple[float, str]:
     """The slab thickness [m] an object gets from ``rule``, and why ("" when it is the rule's).
 
-    A thickness measured from both faces (``obj.evidence``) beats a default rule's typical
-    value; a user's rule says what it wants explicitly, so its thickness beats the measurement.
+    A thickness measured from both faces (``obj.evidence``) beats a default or ``[site]``
+    rule's typical value; a user's own rule says what it wants explicitly, so its thickness
+    beats the measurement.
     """
     measured = obj.evidence.measured_thickness_m if obj.evidence else None
     if measured is None:
         return rule.thickness_m, ""
-    if not rule.is_default:
+    if not rule.measured_thickness_wins:
         return rule.thickness_m, (
             f"thickness {rule.thickness_m:g} m from the user rule "
             f"(overrides the measured {measured:.3f} m)"
@@ -72,8 +73,10 @@ def assign_materials(
             result.unmatched.append(obj.name)
             objects.append(obj)
             continue
-        if decided in keep or (decided in PROTECTED and not force) or (
-            only_unassigned and obj.material is not None and decided != "default"
+        if (
+            decided in keep
+            or (decided in PROTECTED and not force)
+            or (only_unassigned and obj.material is not None and decided != "default")
         ):
             result.kept.append(obj.name)
             objects.append(obj)

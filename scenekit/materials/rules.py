@@ -133,11 +133,18 @@ class NamingRule:
     """The file the rule came from."""
     when: EvidenceCondition | None = None
     """Evidence the object must show as well (``materials.conditions``); None: names only."""
+    typical_thickness: bool = False
+    """The thickness is a typical value (a ``[site]`` rule): a measured one beats it."""
 
     @property
     def is_default(self) -> bool:
-        """Whether the rule comes from the packaged defaults (its thickness is a typical value)."""
+        """Whether the rule comes from the packaged defaults."""
         return Path(self.source).resolve() == default_rules_path().resolve()
+
+    @property
+    def measured_thickness_wins(self) -> bool:
+        """Whether a measured thickness replaces this rule's (defaults and ``[site]`` rules)."""
+        return self.typical_thickness or self.is_default
 
     def material_at(self, f_hz: float, table: ItuTable) -> str | None:
         """The first of ``materials`` defined at ``f_hz`` [Hz], or None if none is."""
@@ -170,8 +177,10 @@ class RuleMatch:
 class NamingRules:
     """An ordered list of rules; the first one with a matching pattern wins."""
 
-    def __init__(self, rules: Sequence[NamingRule]) -> None:
+    def __init__(self, rules: Sequence[NamingRule], site: str = "") -> None:
         self.rules: tuple[NamingRule, ...] = tuple(rules)
+        self.site = site
+        """What the user knows about the site (``[site] description``), for the checker."""
         self._compiled: tuple[tuple[NamingRule, tuple[tuple[str, re.Pattern[str]], ...]], ...] = (
             tuple(
                 (rule, tuple((p, re.compile(p, re.IGNORECASE)) for p in rule.patterns))
@@ -237,7 +246,12 @@ class NamingRules:
 
         Source paths are left out: the same rules from another folder give the same hash.
         """
-        payload = {"version": FORMAT_VERSION, "rules": [r.content() for r in self.rules]}
+        payload: dict[str, Any] = {
+            "version": FORMAT_VERSION,
+            "rules": [r.content() for r in self.rules],
+        }
+        if self.site:
+            payload["site"] = self.site
         blob = json.dumps(payload, sort_keys=True, ensure_ascii=False, separators=(",", ":"))
         return hashlib.sha256(blob.encode("utf-8")).hexdigest()
 
@@ -257,11 +271,22 @@ class _RuleModel(BaseModel):
     when: EvidenceCondition | None = None
 
 
+class _SiteModel(BaseModel):
+    """``[site]``: what the user knows about the building (docs/materials in naming_rules.toml)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    description: StrictStr = ""
+    interior_walls: StrictStr | None = None
+    exterior_walls: StrictStr | None = None
+
+
 class _FileModel(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     version: StrictInt
     replace_defaults: StrictBool = False
+    site: _SiteModel | None = None
     rule: list[dict[str, Any]] = []
 
 
@@ -275,6 +300,7 @@ class _RuleFile:
     replace_defaults: bool
     rules: tuple[NamingRule, ...]
     lines: tuple[int | None, ...]
+    site: str = ""
 
 
 def default_rules_path() -> Path:
@@ -305,12 +331,16 @@ def _pydantic_problem(exc: ValidationError, allowed: Sequence[str]) -> tuple[str
     err = exc.errors()[0]
     field = ".".join(str(part) for part in err["loc"])
     if err["type"] == "extra_forbidden":
-        if len(err["loc"]) > 1 and err["loc"][0] == "when":
+        nested: dict[str, tuple[str, ...]] = {
+            "when": tuple(EvidenceCondition.model_fields),
+            "site": tuple(_SiteModel.model_fields),
+        }
+        if len(err["loc"]) > 1 and str(err["loc"][0]) in nested:
             key = str(err["loc"][-1])
-            keys = tuple(EvidenceCondition.model_fields)
+            keys = nested[str(err["loc"][0])]
             return (
-                f'when: unknown key "{key}"{_suggest(key, keys)}',
-                f"evidence keys: {', '.join(keys)}",
+                f'{err["loc"][0]}: unknown key "{key}"{_suggest(key, keys)}',
+                f"allowed keys: {', '.join(keys)}",
             )
         key = str(err["loc"][0])
         return f'unknown key "{key}"{_suggest(key, allowed)}', f"allowed keys: {', '.join(allowed)}"
@@ -426,7 +456,52 @@ def _read_rule_file(path: Path, table: ItuTable) -> _RuleFile:
         rule = _build_rule(raw, where, table, str(path), seen)
         seen[rule.id] = i
         rules.append(rule)
-    return _RuleFile(path, top.replace_defaults, tuple(rules), lines)
+    site_rules = _site_rules(top.site, path, table) if top.site is not None else []
+    return _RuleFile(
+        path,
+        top.replace_defaults,
+        tuple(site_rules + rules),
+        tuple([None] * len(site_rules)) + lines,
+        top.site.description if top.site is not None else "",
+    )
+
+
+_WALL_PATTERN = "(?<![a-z])walls?(?![a-z])"
+
+
+def _site_rules(site: _SiteModel, path: Path, table: ItuTable) -> list[NamingRule]:
+    """``[site] interior_walls / exterior_walls`` as evidence rules, before the file's own.
+
+    They decide scanned walls by the ``exterior`` evidence; their thickness is typical, so a
+    measured one still wins.
+    """
+    out = []
+    for key, exterior, thickness in (
+        ("interior_walls", False, 0.12),
+        ("exterior_walls", True, 0.25),
+    ):
+        material = getattr(site, key)
+        if material is None:
+            continue
+        try:
+            table.get(material)
+        except MaterialError as exc:
+            raise ConfigError(f"site.{key}: {exc.message}", path=path, hint=exc.hint) from None
+        out.append(
+            NamingRule(
+                id=f"site-{key.replace('_', '-')}",
+                patterns=(_WALL_PATTERN,),
+                category="wall",
+                materials=(material,),
+                thickness_m=thickness,
+                description=f"[site] {key} = {material}"
+                + (f" ({site.description})" if site.description else ""),
+                source=str(path),
+                when=EvidenceCondition(exterior=exterior),
+                typical_thickness=True,
+            )
+        )
+    return out
 
 
 def load_naming_rules(
@@ -467,4 +542,4 @@ def load_naming_rules(
             else:
                 front.append(rule)
     merged = front + [replacements.get(rule.id, rule) for rule in defaults]
-    return NamingRules(merged)
+    return NamingRules(merged, site=" ".join(f.site for f in user_files if f.site))

@@ -31,6 +31,7 @@ PLACEHOLDERS = (
     "frequency_hz",
     "materials",
     "naming_rules",
+    "site",
     "class_count",
     "classes",
     "schema",
@@ -120,7 +121,12 @@ def _rules_block(rules: NamingRules, table: ItuTable, f_hz: float) -> str:
     for rule in rules:
         valid = [m for m in rule.materials if table.get(m).is_defined_at(f_hz)]
         mats = ", ".join(valid) if valid else "(none valid here)"
-        lines.append(f"- {rule.id}: {rule.category}; {mats}; {rule.thickness_m:g} m")
+        when = ""
+        if rule.when is not None:
+            when = "; when " + ", ".join(
+                f"{k}={json.dumps(v)}" for k, v in rule.when.content().items()
+            )
+        lines.append(f"- {rule.id}: {rule.category}; {mats}; {rule.thickness_m:g} m{when}")
     return "\n".join(lines)
 
 
@@ -139,6 +145,7 @@ def build_request(
         "frequency_hz": f"{frequency_hz:.6g}",
         "materials": _materials_block(table, allowed, frequency_hz),
         "naming_rules": _rules_block(rules, table, frequency_hz),
+        "site": json.dumps(rules.site, ensure_ascii=False) if rules.site else "(nothing given)",
         "class_count": str(len(classes)),
         "classes": "\n".join(c.prompt_line() for c in classes),
         "schema": json.dumps(schema, separators=(",", ":")),
