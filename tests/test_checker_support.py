@@ -219,16 +219,18 @@ def _obj(
 
 
 SCENE_OBJECTS: list[tuple[SceneObject, tuple[np.ndarray, np.ndarray]]] = [
-    (_obj("Wall.001", "concrete", 0.2, "rule", "wall", "wall"), box((0, 0, 0), (4, 0.2, 3))),
-    (_obj("Wall.002", "concrete", 0.2, "rule", "wall", "wall"), box((0, 4, 0), (4, 4.2, 3))),
-    (_obj("Floor", "concrete", 0.2, "rule", "floor", "floor"), box((0, 0, -0.2), (4, 4.2, 0))),
+    # solids twice as thick as their slab, so Sionna's per-face thickness does not count
+    # the wall twice (lint SK411: a 0.2 m box with thickness 0.2 would be that trap)
+    (_obj("Wall.001", "concrete", 0.2, "rule", "wall", "wall"), box((0, 0, 0), (4, 0.4, 3))),
+    (_obj("Wall.002", "concrete", 0.2, "rule", "wall", "wall"), box((0, 4, 0), (4, 4.4, 3))),
+    (_obj("Floor", "concrete", 0.2, "rule", "floor", "floor"), box((0, 0, -0.4), (4, 4.4, 0))),
     (
         _obj("Glazing_Panel.003", "glass", 0.01, "rule", "window", "window"),
-        box((1, -0.005, 1), (2, 0.005, 2)),
+        box((1, -0.01, 1), (2, 0.01, 2)),
     ),
     (
         _obj("Glazing_Panel.004", "glass", 0.01, "rule", "window", "window"),
-        box((2, -0.005, 1), (3, 0.005, 2)),
+        box((2, -0.01, 1), (3, 0.01, 2)),
     ),
     (_obj("obj_17", "concrete", 0.1, "default", None, None), box((3, 1, 0), (3.5, 1.6, 1.8))),
     (_obj("obj_18", "concrete", 0.1, "default", None, None), box((3, 2, 0), (3.5, 2.6, 1.8))),

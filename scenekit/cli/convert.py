@@ -8,7 +8,14 @@ from typing import Annotated
 import typer
 from rich.markup import escape
 
-from scenekit.cli.options import err_console, fail, parse_frequency, parse_params, progress_bar
+from scenekit.cli.options import (
+    err_console,
+    fail,
+    parse_frequency,
+    parse_params,
+    progress_bar,
+    warn_crossed_twice,
+)
 from scenekit.errors import ScenekitError
 
 
@@ -87,6 +94,7 @@ def convert(
         console.print(f"  changed: {escape(change)}")
     n = len(report.scene.objects)
     console.print(f"wrote {escape(str(out))}: {n} objects, {len(report.changes)} changes")
+    warn_crossed_twice(out, console)
 
 
 def register(app: typer.Typer) -> None:

@@ -75,6 +75,8 @@ Examples:
 
 `scenekit lint scene.xml --fix`
 
+`scenekit lint scene.xml --fix --unsafe-fixes`
+
 `scenekit lint --explain SK102`
 """
 
@@ -126,6 +128,15 @@ def lint(
     fix: Annotated[
         bool, typer.Option("--fix", help="Apply safe fixes in place (physics never changes).")
     ] = False,
+    unsafe_fixes: Annotated[
+        bool | None,
+        typer.Option(
+            "--unsafe-fixes/--no-unsafe-fixes",
+            help="Also offer fixes that change the physics (SK411 halves a thickness); "
+            "--fix then applies them too. Default: the config's unsafe-fixes (false).",
+            show_default=False,
+        ),
+    ] = None,
     exit_zero: Annotated[
         bool, typer.Option("--exit-zero", help="Exit 0 even when there are findings.")
     ] = False,
@@ -192,6 +203,7 @@ def lint(
             fail_on=fail_on.value if fail_on is not None else None,
             rules=list(rules or []),
             check_mesh_data=mesh_data,
+            unsafe_fixes=unsafe_fixes,
         )
         run, threshold = build_run(paths, config, overrides)
         results, skipped = lint_paths(paths, run, fix=fix)

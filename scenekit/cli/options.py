@@ -6,9 +6,11 @@ import contextlib
 import re
 import sys
 from collections.abc import Callable, Iterator
+from pathlib import Path
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
 from scenekit.errors import ScenekitError
 
@@ -74,3 +76,14 @@ def progress_bar(description: str) -> Iterator[Callable[[int, int], None]]:
             bar.update(task, completed=done, total=total)
 
         yield update
+
+
+def warn_crossed_twice(scene: Path, console: Console) -> None:
+    """Print lint SK411 (a wall crossed twice) for ``scene`` as warnings, at most 5 lines."""
+    from scenekit.lint.crossed import crossed_twice
+
+    found = crossed_twice(scene)
+    for f in found[:5]:
+        console.print(f"[yellow]warning[/yellow] {f.code} {escape(f.message)}")
+    if len(found) > 5:
+        console.print(f"[yellow]warning[/yellow] SK411: {len(found) - 5} more; run `scenekit lint`")

@@ -11,7 +11,7 @@ from typing import Annotated
 
 import typer
 
-from scenekit.cli.options import err_console, fail
+from scenekit.cli.options import err_console, fail, warn_crossed_twice
 from scenekit.errors import ScenekitError
 
 __all__ = ["register"]
@@ -60,6 +60,7 @@ def simulate_command(
             bar.append(stack.enter_context(progress_bar("simulate")))
         bar[0](done, total)
 
+    warn_crossed_twice(scene, err_console())
     try:
         with stack:
             result = simulate(

@@ -103,6 +103,11 @@ class Context:
     shapes: list[Shape] = field(default_factory=list)
     referenced: set[str] = field(default_factory=set)
     has_includes: bool = False
+    enabled: frozenset[str] | None = None  # the codes this file reports (None: every rule)
+
+    def wants(self, code: str) -> bool:
+        """Whether ``code`` is reported for this file (to skip work nobody reads)."""
+        return self.enabled is None or code in self.enabled
 
     def __post_init__(self) -> None:
         self._index = {e: i for i, e in enumerate(self.elements)}

@@ -52,6 +52,7 @@ class RunSettings:
     base_dir: Path = field(default_factory=Path.cwd)
     allow_suppressions: bool = True
     exclude: list[re.Pattern[str]] = field(default_factory=list)
+    unsafe_fixes: bool = False  # offer (and with --fix apply) fixes that change the physics
 
 
 @dataclass
@@ -307,6 +308,7 @@ def lint_bytes(data: bytes, path: Path, run: RunSettings) -> FileResult | None:
     )
     build_structure(ctx)
     enabled = _enabled_for(path, run)
+    ctx.enabled = enabled
     for prefix, family in FAMILIES:
         if any(code.startswith(prefix) for code in enabled):
             family(ctx)
@@ -341,6 +343,8 @@ def _finish(
         if f.code not in enabled:
             continue
         f.severity = run.severity.get(f.code, RULES[f.code].severity)
+        if f.fix is not None and f.fix.applicability == "unsafe" and not run.unsafe_fixes:
+            f.fix, f.hidden_fix = None, True  # never applied, nor counted, without opt-in
         out.append(f)
     out.sort(key=Finding.sort_key)
     return out

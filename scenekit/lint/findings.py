@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from enum import StrEnum
 from pathlib import Path
+from typing import Literal
 
 
 class Severity(StrEnum):
@@ -37,10 +38,16 @@ class Edit:
 
 @dataclass(frozen=True)
 class Fix:
-    """A safe fix: byte edits that cannot change what Sionna RT computes."""
+    """A fix as byte edits, with ruff's applicability.
+
+    ``safe``: cannot change what Sionna RT computes; ``--fix`` applies it. ``unsafe``: changes
+    the physics to what the author most likely meant; offered only with ``--unsafe-fixes``
+    (the engine drops it from findings otherwise, so plain ``--fix`` never applies it).
+    """
 
     description: str
     edits: tuple[Edit, ...]
+    applicability: Literal["safe", "unsafe"] = "safe"
 
 
 @dataclass(frozen=True)
@@ -64,6 +71,7 @@ class Finding:
     severity: Severity = Severity.ERROR
     fix: Fix | None = None
     related: list[str] = field(default_factory=list)
+    hidden_fix: bool = False  # an unsafe fix exists but --unsafe-fixes is off
 
     @property
     def name(self) -> str:

@@ -1,4 +1,7 @@
-"""Safe fixes as minimal byte edits; the rest of the file stays byte-identical.
+"""Fixes as minimal byte edits; the rest of the file stays byte-identical.
+
+Most are safe (the physics cannot change); :func:`halve_thickness_fix` (SK411) is unsafe and
+the engine offers it only with ``--unsafe-fixes``.
 
 A fix never re-serialises the tree. Edits are located with the start-tag locator; an
 element is deleted together with its own line(s) when nothing else shares them.
@@ -128,6 +131,34 @@ def legacy_rewrite_fix(ctx: Context, mat: Material) -> Fix | None:
         f'rewrite "{mat.id}" as an explicit itu-radio-material of type "{itu_type}"',
         (Edit(tag.start, tag.end, text),),
     )
+
+
+def halve_thickness_fix(
+    ctx: Context, mat: Material, thickness: float, elem: etree._Element | None
+) -> Fix | None:
+    """An *unsafe* fix: write half of ``thickness`` [m] into ``mat`` (SK411).
+
+    ``elem`` is the material's ``<float name="thickness">``; without one (Sionna's default
+    thickness applies) a new one is inserted as the first child, on its own line. None when
+    the value is a ``$parameter`` or the bsdf has no child to line the new element up with.
+    """
+    half = f"{thickness / 2:.6g}".encode()
+    label = f'halve the thickness of "{mat.id}" ({thickness:g} m -> {half.decode()} m)'
+    if elem is not None:
+        tag = ctx.tag(elem)
+        span = ctx.locator.attr_span(tag, "value") if tag is not None else None
+        if span is None or b"$" in ctx.data[span[0] : span[1]]:
+            return None
+        return Fix(label, (Edit(span[0], span[1], half),), applicability="unsafe")
+    children = [c for c in mat.elem if isinstance(c.tag, str)]
+    first = ctx.tag(children[0]) if children else None
+    if first is None:
+        return None
+    indent = _indent_of(ctx.data, first.start)
+    if not indent:
+        return None
+    text = b'<float name="thickness" value="' + half + b'"/>' + _newline(ctx.data) + indent
+    return Fix(label, (Edit(first.start, first.start, text),), applicability="unsafe")
 
 
 def _esc(value: str) -> bytes:

@@ -39,7 +39,7 @@ class Rule:
     bad: str
     good: str
     sionna: Literal["rejects", "crashes", "loads", "n/a"]
-    fix: Literal["none", "safe"] = "none"
+    fix: Literal["none", "safe", "unsafe"] = "none"
 
     @property
     def family(self) -> str:
@@ -65,11 +65,12 @@ class Rule:
             "loads": "Sionna RT 2.2 loads such a scene; this rule is about physics, safety or hygiene.",
             "n/a": "This rule is about scenekit itself, not about Sionna RT.",
         }[self.sionna]
-        fix = (
-            "`--fix` repairs it safely (the result is what Sionna RT would compute anyway)."
-            if self.fix == "safe"
-            else "No automatic fix: the right value is a modelling decision."
-        )
+        fix = {
+            "safe": "`--fix` repairs it safely (the result is what Sionna RT would compute anyway).",
+            "unsafe": "`--fix --unsafe-fixes` offers an unsafe fix (it changes what Sionna RT "
+            "computes, so plain `--fix` never applies it).",
+            "none": "No automatic fix: the right value is a modelling decision.",
+        }[self.fix]
         return (
             f"## {self.code} {self.name}\n\n"
             f"{self.summary}\n\n"
@@ -564,6 +565,49 @@ _RULES: list[Rule] = [
         "meshes/wall.ply: 4 vertices, face 0 = (0, 1, 2)",
         "crashes",
     ),
+    Rule(
+        "SK411",
+        "wall-crossed-twice",
+        W,
+        "Two parallel, opposite-facing faces (of one closed solid, or two sheets) lie one "
+        "material thickness apart, so a ray through the wall counts the thickness twice.",
+        "Sionna RT applies a material's thickness as a slab at every surface a ray crosses "
+        "(the ITU-R P.2040 single-layer slab: two air/material interfaces and the attenuation "
+        "over d, each time). A wall modelled as a closed solid, its faces d apart, with "
+        "thickness = d is crossed twice and attenuates like a 2d wall: for 0.2 m of concrete "
+        "at 3.5 GHz, 17.6 dB more (8.686 alpha d) plus 1.5 dB for one more pair of "
+        "interfaces. Two fixes: (1) model the wall as one surface on its centre plane with "
+        "the full thickness, which is what the slab model is made for; (2) keep the solid and "
+        "give its material half the thickness, so that the two faces together attenuate like "
+        "d (with --unsafe-fixes, --fix does this when every shape using the material is such "
+        "a wall; it changes the physics, so plain --fix never does). Neither fix removes what "
+        "a solid model adds: its two extra air/material interfaces. Each face still applies "
+        "a whole slab's interface losses and reflects on its own, so the half-thickness solid "
+        "still loses one more interface pair (|1 - r^2|, 1.5 dB for concrete) than the single "
+        "centre surface; only that surface is exactly one wall. The check compares face "
+        "planes (normals and offsets), never triangle pairs: parallel, opposite-facing faces "
+        "within 25 % of the thickness apart, overlapping by half the larger face and at least "
+        "as wide as they are apart. In one shape the two faces must bound material (a slit "
+        "between two parts of an outline is two exterior walls); between two shapes both "
+        "must be flat sheets (two buildings, or the leaves of a cavity wall, whose faces "
+        "happen to be d apart are separate walls). It needs the mesh bodies, so "
+        "--no-mesh-data turns it off.",
+        '<bsdf type="itu-radio-material" id="concrete">\n'
+        '  <string name="type" value="concrete"/>\n'
+        '  <float name="thickness" value="0.2"/>\n</bsdf>\n'
+        '<shape type="cube" id="mesh-wall">  <!-- a closed box, 0.2 m thick -->\n'
+        '  <transform name="to_world"><scale x="0.1" y="2" z="1.5"/></transform>\n'
+        '  <ref id="concrete" name="bsdf"/>\n</shape>',
+        '<shape type="rectangle" id="mesh-wall">  <!-- fix 1: one surface on the centre plane -->\n'
+        '  <transform name="to_world">\n'
+        '    <scale x="1.5" y="2"/><rotate y="1" angle="90"/>\n'
+        "  </transform>\n"
+        '  <ref id="concrete" name="bsdf"/>  <!-- thickness 0.2 -->\n</shape>\n'
+        "<!-- fix 2: keep the cube, give each face half the thickness -->\n"
+        '<float name="thickness" value="0.1"/>',
+        "loads",
+        "unsafe",
+    ),
     # ---------------------------------------------------------------- SK9 suppressions
     Rule(
         "SK901",
@@ -623,7 +667,7 @@ def markdown_reference() -> str:
     for r in all_rules():
         parts.append(
             f"| [{r.code}](#{r.anchor}) | {r.name} | {r.severity.value} | {r.sionna} | "
-            f"{r.fix if r.fix == 'safe' else ''} | {r.summary.replace('|', '/')} |"
+            f"{r.fix if r.fix != 'none' else ''} | {r.summary.replace('|', '/')} |"
         )
     out = ["\n".join(parts), ""]
     family = ""

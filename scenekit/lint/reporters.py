@@ -34,6 +34,7 @@ class Summary:
     notes: int
     fixable: int
     fixed: int
+    hidden: int = 0  # unsafe fixes not offered (no --unsafe-fixes)
 
     @property
     def findings(self) -> int:
@@ -67,6 +68,8 @@ class Summary:
             )
             if self.fixable:
                 parts.append(f"{self.fixable} fixable with --fix.")
+            if self.hidden:
+                parts.append(f"{n(self.hidden, 'hidden fix')} can be enabled with --unsafe-fixes.")
         return " ".join(parts)
 
 
@@ -81,6 +84,7 @@ def summarise(results: Sequence[FileResult], skipped: int) -> Summary:
         notes=sum(f.severity is Severity.NOTE for f in all_f),
         fixable=sum(f.fix is not None for f in all_f),
         fixed=sum(r.fixed for r in results),
+        hidden=sum(f.hidden_fix for f in all_f),
     )
 
 
@@ -115,7 +119,9 @@ def text(results: Sequence[FileResult], *, colour: bool = False) -> str:
             loc = f"{_BOLD}{loc}{_RESET}"
             code = f"{_BOLD}{_COLOURS[f.severity]}{code}{_RESET}"
             name = f"{_DIM}{name}{_RESET}"
-        fix = " (fixable)" if f.fix is not None else ""
+        fix = ""
+        if f.fix is not None:
+            fix = " (unsafe fix)" if f.fix.applicability == "unsafe" else " (fixable)"
         lines.append(f"{loc} {code} {name} {f.message}{fix}")
     return "".join(line + "\n" for line in lines)
 
@@ -134,7 +140,7 @@ def _finding_json(f: Finding) -> dict[str, Any]:
         "start": {"line": f.start.line, "column": f.start.column},
         "end": {"line": f.end.line, "column": f.end.column},
         "fix": (
-            {"applicability": "safe", "description": f.fix.description}
+            {"applicability": f.fix.applicability, "description": f.fix.description}
             if f.fix is not None
             else None
         ),

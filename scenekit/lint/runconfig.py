@@ -26,6 +26,7 @@ class CliOverrides:
     fail_on: str | None = None
     rules: list[Path] = field(default_factory=list)
     check_mesh_data: bool | None = None
+    unsafe_fixes: bool | None = None
 
 
 def _start(paths: Sequence[Path]) -> Path:
@@ -103,6 +104,7 @@ def run_from_config(
         base_dir=base,
         allow_suppressions=cfg.allow_suppressions,
         exclude=[glob_to_regex(p) for p in cfg.exclude],
+        unsafe_fixes=cli.unsafe_fixes if cli.unsafe_fixes is not None else cfg.unsafe_fixes,
     )
     return run, Severity(cli.fail_on or cfg.fail_on)
 
