@@ -133,13 +133,28 @@ def test_materials_explain_says_why(tmp_path: Path) -> None:
     assert res.exit_code == 2 and "did you mean wall_003" in res.output
 
 
-def test_checker_request_carries_the_evidence(chat_server: Any, tmp_path: Path) -> None:
-    """Numbered walls split by evidence; one request; the body holds each group's evidence."""
+def _ask_checker(scene: Scene, rules: Any, url: str, tmp_path: Path) -> None:
+    """One review of ``scene`` by the OpenAI checker at ``url`` (the loopback server)."""
     from scenekit.materials.checkers.cache import AnswerCache
     from scenekit.materials.checkers.openai_chat import OpenAIChecker
     from scenekit.materials.checkers.review import review_scene
 
-    from .test_checker_support import Reply, classes_in, completion, fast_config
+    from .test_checker_support import fast_config
+
+    table = load_itu_table()
+    review_scene(
+        scene,
+        OpenAIChecker(fast_config(url)),
+        table=table,
+        rules=rules,
+        frequency_hz=3.5e9,
+        cache=AnswerCache(tmp_path / "cache"),
+    )
+
+
+def test_checker_request_carries_the_evidence(chat_server: Any, tmp_path: Path) -> None:
+    """Numbered walls split by evidence; one request; the body holds each group's evidence."""
+    from .test_checker_support import Reply, classes_in, completion
 
     server = chat_server(lambda body, i: Reply(body=completion('{"classes": []}')))
     table = load_itu_table()
@@ -156,14 +171,7 @@ def test_checker_request_carries_the_evidence(chat_server: Any, tmp_path: Path) 
         table,
         3.5e9,
     ).scene
-    review_scene(
-        scene,
-        OpenAIChecker(fast_config(server.url)),
-        table=table,
-        rules=rules,
-        frequency_hz=3.5e9,
-        cache=AnswerCache(tmp_path / "cache"),
-    )
+    _ask_checker(scene, rules, server.url, tmp_path)
     assert len(server.requests) == 1  # one batch of classes, as without evidence
     classes = list(classes_in(server.requests[0]).values())
     walls = {c["evidence"]["group"]: c for c in classes if c["stem"] == "wall"}
@@ -219,11 +227,7 @@ def test_site_with_unknown_material_or_key_is_a_config_error(tmp_path: Path) -> 
 
 
 def test_checker_request_carries_the_site(chat_server: Any, tmp_path: Path) -> None:
-    from scenekit.materials.checkers.cache import AnswerCache
-    from scenekit.materials.checkers.openai_chat import OpenAIChecker
-    from scenekit.materials.checkers.review import review_scene
-
-    from .test_checker_support import Reply, completion, fast_config, user_text
+    from .test_checker_support import Reply, completion, user_text
 
     site = tmp_path / "site.toml"
     site.write_text(SITE)
@@ -231,14 +235,7 @@ def test_checker_request_carries_the_site(chat_server: Any, tmp_path: Path) -> N
     table = load_itu_table()
     rules = load_naming_rules([site], table=table)
     scene = assign_materials(_scene(("wall_003", THIN_INTERIOR)), rules, table, 3.5e9).scene
-    review_scene(
-        scene,
-        OpenAIChecker(fast_config(server.url)),
-        table=table,
-        rules=rules,
-        frequency_hz=3.5e9,
-        cache=AnswerCache(tmp_path / "cache"),
-    )
+    _ask_checker(scene, rules, server.url, tmp_path)
     text = user_text(server.requests[0])
     assert '"steel frame, brick infill partitions, precast concrete facade"' in text
     assert "- site-interior-walls: wall; brick; 0.12 m; when exterior=false" in text
