@@ -250,10 +250,12 @@ def test_optional_checker_reviews_the_twin(
     assert doors and all(o["material"]["itu_type"] == "plywood" for o in doors)
     assert all(o["provenance"]["decided_by"] == "checker" for o in doors)
     walls = [o for o in twin["objects"] if o["name"].startswith("wall_")]
-    assert all(o["provenance"]["decided_by"] == "rule" for o in walls)
-    # the GT scene keeps the rules only: the comparison measures the twin's choices
+    assert {o["provenance"]["decided_by"] for o in walls} == {"rule", "evidence"}
+    # the GT scene keeps its true wall materials and the rules for the rest, never the
+    # checker: the comparison measures the twin's choices
     gt = json.loads((out / "ground_truth" / "scene" / "scene.json").read_text())
-    assert all(o["provenance"]["decided_by"] == "rule" for o in gt["objects"])
+    for o in gt["objects"]:
+        assert o["provenance"]["decided_by"] == ("source" if o["category"] == "wall" else "rule")
 
 
 def test_cli_lint_errors_exit_1_with_the_findings(tmp_path: Path) -> None:
