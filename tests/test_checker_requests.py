@@ -209,12 +209,16 @@ def test_low_confidence_is_shown_not_applied(chat_server: Server) -> None:
 def test_api_key_is_sent_from_the_named_variable(
     chat_server: Server, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    from scenekit.materials.checkers.keys import granted
+
     server = chat_server(good_script)
     monkeypatch.setenv("MY_LLM_KEY", "sk-test-123")
-    review(OpenAIChecker(fast_config(server.url, api_key_env="MY_LLM_KEY")), make_scene())
+    with granted("MY_LLM_KEY", server.url):  # as `--api-key-env MY_LLM_KEY` does
+        checker = OpenAIChecker(fast_config(server.url, api_key_env="MY_LLM_KEY"))
+    review(checker, make_scene())
     assert server.headers[0]["Authorization"] == "Bearer sk-test-123"
     monkeypatch.delenv("MY_LLM_KEY")
-    with pytest.raises(Exception, match="MY_LLM_KEY"):
+    with granted("MY_LLM_KEY", server.url), pytest.raises(Exception, match="MY_LLM_KEY"):
         OpenAIChecker(fast_config(server.url, api_key_env="MY_LLM_KEY"))
 
 

@@ -52,7 +52,10 @@ def check_cmd(
     api_key_env: Annotated[
         str | None,
         typer.Option(
-            "--api-key-env", help="Environment variable with the API key [OPENAI_API_KEY if set]."
+            "--api-key-env",
+            help="Send the API key in this environment variable to --base-url (only a variable "
+            "named here or granted in ~/.config/scenekit/keys.toml is ever sent; without it, "
+            "$OPENAI_API_KEY goes to https://api.openai.com only).",
         ),
     ] = None,
     timeout: Annotated[
@@ -138,6 +141,7 @@ def check_cmd(
     from scenekit.materials.checkers.cache import AnswerCache, default_cache_dir
     from scenekit.materials.checkers.classes import mesh_loader
     from scenekit.materials.checkers.config import load_checker_config
+    from scenekit.materials.checkers.keys import granted
     from scenekit.materials.checkers.registry import create_checker
     from scenekit.materials.checkers.review import apply_review, report_rows, review_scene
     from scenekit.materials.itu import load_itu_table
@@ -162,7 +166,8 @@ def check_cmd(
                 "structured": structured,
             },
         )
-        the_checker = create_checker(settings)
+        with granted(api_key_env, settings.base_url):  # named here, so the user means it
+            the_checker = create_checker(settings)
         table = load_itu_table()
         naming = load_naming_rules(rules or [])
         scene, meshes = load_scene_input(scene_path)

@@ -124,6 +124,14 @@ def run_command(
     json_out: Annotated[
         bool, typer.Option("--json", help="Print a JSON summary on stdout.")
     ] = False,
+    api_key_env: Annotated[
+        str | None,
+        typer.Option(
+            "--api-key-env",
+            help="Let the materials checker send the key in this environment variable to the "
+            "config's base_url (a pipeline config alone never sends a key).",
+        ),
+    ] = None,
 ) -> None:
     """Reconstruct, assign materials, lint, simulate, compare with ground truth, report.
 
@@ -136,11 +144,12 @@ def run_command(
     Example: `scenekit run samples/sim_office_bundle --config samples/pipeline.toml -o out/demo`
     """
     from scenekit.errors import PlausibilityError
+    from scenekit.materials.checkers.keys import granted
     from scenekit.pipeline import LintFailedError, run
 
     console = err_console()
     try:
-        with stage_display() as on_event:
+        with granted(api_key_env), stage_display() as on_event:
             res = run(
                 bundle,
                 config,

@@ -15,7 +15,6 @@ import email.utils
 import http.client
 import json
 import math
-import os
 import socket
 import time
 import urllib.error
@@ -33,10 +32,10 @@ from scenekit.materials.checkers.base import (
     StructuredMode,
 )
 from scenekit.materials.checkers.classes import clean_text
+from scenekit.materials.checkers.keys import resolve_key
 
 __all__ = ["OpenAIChecker"]
 
-DEFAULT_KEY_ENV = "OPENAI_API_KEY"
 MAX_RESPONSE_BYTES = 8 << 20
 _RETRY_STATUS = frozenset({408, 409, 425, 429, 500, 502, 503, 504})
 _FALLBACK: dict[StructuredMode, StructuredMode] = {
@@ -154,15 +153,8 @@ class OpenAIChecker:
 
     @staticmethod
     def _api_key(config: CheckerConfig) -> str | None:
-        if config.api_key_env is None:
-            return os.environ.get(DEFAULT_KEY_ENV) or None
-        key = os.environ.get(config.api_key_env)
-        if not key:
-            raise ConfigError(
-                f"environment variable {config.api_key_env} (the checker API key) is not set",
-                hint="export it, or leave out --api-key-env for a server without keys",
-            )
-        return key
+        """The key for ``config.base_url``, only where the user allowed it (``checkers.keys``)."""
+        return resolve_key(config.api_key_env, config.base_url)
 
     # -- one request ---------------------------------------------------------------------
 
