@@ -431,7 +431,11 @@ def discover(paths: Sequence[Path], run: RunSettings) -> Iterator[tuple[Path, bo
 def lint_paths(
     paths: Sequence[Path], run: RunSettings, *, fix: bool = False
 ) -> tuple[list[FileResult], int]:
-    """Lint everything under ``paths``; returns (results for scenes, files skipped)."""
+    """Lint everything under ``paths``; returns (results for scenes, files skipped).
+
+    XML files found in folders that are not scenes are skipped; a file named explicitly that
+    is not a scene raises :class:`SceneFormatError`.
+    """
     results: list[FileResult] = []
     skipped = 0
     for path, explicit in discover(paths, run):
@@ -446,6 +450,14 @@ def lint_paths(
                 skipped += 1
                 continue
         result = lint_file(path, run, fix=fix)
+        if result is None and explicit:
+            # named on purpose: passing it as "0 scenes checked" would let a CI job pointed
+            # at the wrong file go green
+            raise SceneFormatError(
+                "not a Mitsuba scene (its root element is not <scene>)",
+                path=path,
+                hint="name a scene file, or a folder to search for scenes",
+            )
         if result is None:
             skipped += 1
         else:

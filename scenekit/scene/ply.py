@@ -169,9 +169,15 @@ def read_body(data: bytes, header: Header) -> MeshData:
 def _walk_faces(
     data: bytes, pos: int, count: int, cdt: np.dtype[np.generic], idt: np.dtype[np.generic]
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], int]:
+    csz, isz = cdt.itemsize, idt.itemsize
+    room = (len(data) - pos) // csz  # every face takes at least its count field
+    if count > room:
+        raise PlyError(
+            f"header declares {count} faces, but the file has room for at most {room}: "
+            "truncated or corrupt"
+        )
     sizes = np.empty(count, np.int64)
     tris: list[npt.NDArray[np.int64]] = []
-    csz, isz = cdt.itemsize, idt.itemsize
     for k in range(count):
         if pos + csz > len(data):
             raise PlyError("file is truncated in element 'face'")

@@ -138,6 +138,23 @@ def test_not_a_scene_is_skipped(tmp_path: Path) -> None:
     assert lint_file(p, run_settings()) is None
 
 
+def test_explicitly_named_non_scene_is_an_error(tmp_path: Path) -> None:
+    """`scenekit lint page.xml` on an HTML file: exit 2, not "All clean: 0 scenes checked"."""
+    from typer.testing import CliRunner
+
+    from scenekit.cli.main import app
+
+    page = tmp_path / "page.xml"
+    page.write_text("<html><body>not a scene</body></html>")
+    res = CliRunner().invoke(app, ["lint", str(page)])
+    assert res.exit_code == 2
+    assert "not a Mitsuba scene" in res.output and "All clean" not in res.output
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "pom.xml").write_text("<project/>")  # found in a folder: skipped
+    res = CliRunner().invoke(app, ["lint", str(tmp_path / "sub")])
+    assert res.exit_code == 0 and "0 scenes checked" in res.output
+
+
 def test_missing_file_is_a_user_error(tmp_path: Path) -> None:
     from scenekit.errors import ScenekitError
 
@@ -170,3 +187,27 @@ def test_directory_search_finds_hostile_scenes(tmp_path: Path) -> None:
     results, skipped = lint_paths([tmp_path], run_settings())
     got = {r.path.name: [f.code for f in r.findings] for r in results}
     assert got == {"bomb.xml": ["SK002"], "long_header.xml": ["SK004"]} and skipped == 1
+
+
+def test_ply_header_declaring_1e11_faces(tmp_path: Path) -> None:
+    """A 200-byte PLY claiming 100 billion faces is refused from its size, not allocated."""
+    from scenekit.convert import convert_xml
+    from scenekit.errors import ScenekitError
+
+    (tmp_path / "bomb.ply").write_bytes(
+        b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+        b"property float y\nproperty float z\nelement face 100000000000\n"
+        b"property list uchar int vertex_indices\nend_header\n" + b"\0" * 36 + b"\3" + b"\0" * 12
+    )
+    scene = tmp_path / "s.xml"
+    scene.write_text(
+        '<scene version="2.1.0"><bsdf type="itu-radio-material" id="c">'
+        '<string name="type" value="concrete"/></bsdf><shape type="ply" id="mesh-w">'
+        '<string name="filename" value="bomb.ply"/><ref id="c"/></shape></scene>'
+    )
+    found = _lint(scene)
+    assert [c for c, _ in found] == ["SK405"]
+    assert "declares 100000000000 faces, but the file has room for at most 13" in found[0][1]
+    with pytest.raises(ScenekitError, match="declares 100000000000 faces"):
+        convert_xml(scene, tmp_path / "out")
+    assert not (tmp_path / "out").exists()
