@@ -9,7 +9,9 @@ Lints each bundled Sionna RT example scene (munich has 2,367 shapes) and a gener
 
 Then the hostile files of ``tests/lint/test_hostile.py`` (entity bomb, deep nesting, an 11 MiB
 text node, binary garbage, UTF-16): how long lint takes to refuse each, as a ratio to linting
-the clean ``simple_street_canyon`` scene in the same run (the tests assert only the findings).
+the clean ``simple_street_canyon`` scene in the same run (the tests assert only the findings);
+and a one-line scene of 50,000 shapes with missing meshes and dangling refs (100,000 findings):
+lint plus the text report against a bare parse of the same bytes.
 
 ``ratio`` is lint time divided by the time lxml takes to parse the same bytes with the
 same safe parser, both measured in this run (best of ``--repeat``). The mesh cache is
@@ -30,7 +32,7 @@ from pathlib import Path
 import numpy as np
 from lxml import etree
 
-from scenekit.lint import rules_mesh
+from scenekit.lint import reporters, rules_mesh
 from scenekit.lint.config import LintConfig
 from scenekit.lint.engine import RunSettings, lint_file
 from scenekit.lint.runconfig import CliOverrides, run_from_config
@@ -102,6 +104,21 @@ def hostile_files(folder: Path) -> dict[str, Path]:
     return out
 
 
+def bad_scene(folder: Path, n: int = 50_000) -> Path:
+    """One line of ``n`` shapes whose meshes are missing and whose refs dangle (2n findings)."""
+    parts = ['<scene version="2.1.0"><bsdf type="itu-radio-material" id="c">']
+    parts.append('<string name="type" value="concrete"/></bsdf>')
+    for i in range(n):
+        parts.append(
+            f'<shape type="ply" id="mesh-o{i}"><string name="filename" value="meshes/o{i}.ply"/>'
+            f'<ref id="nope{i}"/></shape>'
+        )
+    parts.append("</scene>")
+    path = folder / "bad.xml"
+    path.write_text("".join(parts))
+    return path
+
+
 def sionna_scenes() -> list[Path]:
     spec = importlib.util.find_spec("sionna")
     if spec is None or not spec.submodule_search_locations:
@@ -170,6 +187,23 @@ def main() -> int:
             for name, path in hostile_files(Path(tmp)).items():
                 t = best(lambda path=path: lint_file(path, full), args.repeat)
                 print(f"{name:32s} {t * 1e3:9.1f} {t / base:8.2f}", flush=True)
+
+        # many findings: lint + the text report must stay linear in their number
+        n_bad = 5_000 if args.quick else 50_000
+        bad = bad_scene(Path(tmp), n_bad)
+        data = bad.read_bytes()
+        parse = best(lambda: etree.fromstring(data, make_parser()), args.repeat)
+
+        def lint_and_report() -> None:
+            result = lint_file(bad, full)
+            assert result is not None
+            reporters.text([result])
+
+        t = best(lint_and_report, args.repeat)
+        print(
+            f"\n{n_bad} bad shapes ({2 * n_bad} findings): lint + text report {t:.2f} s, "
+            f"{t / parse:.0f}x a bare parse ({parse * 1e3:.0f} ms)"
+        )
     return 0
 
 

@@ -59,6 +59,7 @@ class Locator:
 
     def __init__(self, data: bytes) -> None:
         self.data = data
+        self._ascii = data.isascii()  # then a column is a byte count: no slice per finding
         self._line_starts = [0]
         self._line_starts.extend(m.end() for m in re.finditer(rb"\n", data))
         self.tags: list[Tag] = []
@@ -125,6 +126,8 @@ class Locator:
         """1-based line and character column of a byte offset."""
         line = self.line_of(offset)
         start = self._line_starts[line - 1]
+        if self._ascii:
+            return Position(line, offset - start + 1)
         prefix = self.data[start:offset]
         col = len(prefix) if prefix.isascii() else len(prefix.decode("utf-8", "replace"))
         return Position(line, col + 1)

@@ -7,6 +7,7 @@ fields are only ever added.
 
 from __future__ import annotations
 
+import functools
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -90,8 +91,14 @@ def summarise(results: Sequence[FileResult], skipped: int) -> Summary:
 
 def display_path(path: Path) -> str:
     """The path relative to the working folder when it lies inside it, POSIX style."""
+    return _display_path(path, Path.cwd())
+
+
+@functools.lru_cache(maxsize=4096)
+def _display_path(path: Path, cwd: Path) -> str:
+    """:func:`display_path`, resolved once per (path, working folder), not once per finding."""
     try:
-        return path.resolve().relative_to(Path.cwd().resolve()).as_posix()
+        return path.resolve().relative_to(cwd.resolve()).as_posix()
     except (ValueError, OSError):
         return path.as_posix()
 
@@ -108,10 +115,26 @@ _COLOURS = {Severity.ERROR: "\x1b[31m", Severity.WARNING: "\x1b[33m", Severity.N
 _BOLD, _DIM, _RESET = "\x1b[1m", "\x1b[2m", "\x1b[0m"
 
 
-def text(results: Sequence[FileResult], *, colour: bool = False) -> str:
-    """``path:line:col: SK102 [unknown-itu-material] message`` per finding."""
+MAX_TEXT_PER_RULE = 200
+"""The text report shows at most this many findings of one rule, then one line with the rest
+(as compilers do); ``--format json``/``sarif``/``github`` always carry every finding."""
+
+
+def text(
+    results: Sequence[FileResult], *, colour: bool = False, per_rule: int = MAX_TEXT_PER_RULE
+) -> str:
+    """``path:line:col: SK102 [unknown-itu-material] message`` per finding.
+
+    After ``per_rule`` findings of one code, the rest of that code is one summary line.
+    """
     lines = []
+    shown: dict[str, int] = {}
+    hidden: dict[str, int] = {}
     for f in _findings(results):
+        if shown.get(f.code, 0) >= per_rule:
+            hidden[f.code] = hidden.get(f.code, 0) + 1
+            continue
+        shown[f.code] = shown.get(f.code, 0) + 1
         loc = f"{display_path(f.path)}:{f.start.line}:{f.start.column}:"
         code = f.code
         name = f"[{RULES[f.code].name}]"
@@ -123,6 +146,11 @@ def text(results: Sequence[FileResult], *, colour: bool = False) -> str:
         if f.fix is not None:
             fix = " (unsafe fix)" if f.fix.applicability == "unsafe" else " (fixable)"
         lines.append(f"{loc} {code} {name} {f.message}{fix}")
+    for code, n in hidden.items():
+        lines.append(
+            f"... and {n} more {code} [{RULES[code].name}] findings not shown "
+            f"(first {per_rule} above; --format json lists all)"
+        )
     return "".join(line + "\n" for line in lines)
 
 

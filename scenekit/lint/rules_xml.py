@@ -35,6 +35,7 @@ def check(ctx: Context) -> None:
                     attr="id",
                 )
 
+    known_bsdfs: list[str] | None = None  # for did-you-mean; built once, not per bad <ref>
     for elem in ctx.elements:
         attrib = elem.attrib
         if not attrib:
@@ -55,8 +56,9 @@ def check(ctx: Context) -> None:
             if rid is None:
                 ctx.report("SK006", elem, "<ref> has no id attribute")
             elif rid not in ctx.ids and not ctx.unresolved(rid) and not ctx.has_includes:
-                known = sorted(i for i, e in ctx.ids.items() if e[0].tag == "bsdf")
-                hint = _closest(rid, known)
+                if known_bsdfs is None:
+                    known_bsdfs = sorted(i for i, e in ctx.ids.items() if e[0].tag == "bsdf")
+                hint = _closest(rid, known_bsdfs)
                 ctx.report(
                     "SK006",
                     elem,

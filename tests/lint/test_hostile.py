@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import socket
 from collections.abc import Iterator
@@ -211,3 +212,20 @@ def test_ply_header_declaring_1e11_faces(tmp_path: Path) -> None:
     with pytest.raises(ScenekitError, match="declares 100000000000 faces"):
         convert_xml(scene, tmp_path / "out")
     assert not (tmp_path / "out").exists()
+
+
+def test_thousands_of_findings_are_capped_per_rule_in_text(tmp_path: Path) -> None:
+    """250 dangling refs: 200 lines of SK006, then one summary line; JSON keeps all 250."""
+    from scenekit.lint import reporters
+
+    parts = ['<scene version="2.1.0"><bsdf type="itu-radio-material" id="c">']
+    parts.append('<string name="type" value="concrete"/></bsdf>')
+    parts += [f'<bsdf type="twosided" id="t{i}"><ref id="nope{i}"/></bsdf>' for i in range(250)]
+    p = tmp_path / "many.xml"
+    p.write_text("".join(parts) + "</scene>")
+    result = lint_file(p, run_settings())
+    assert result is not None and sum(f.code == "SK006" for f in result.findings) == 250
+    out = reporters.text([result]).splitlines()
+    assert sum(": SK006 [dangling-ref]" in line for line in out) == reporters.MAX_TEXT_PER_RULE
+    assert out[-1].startswith("... and 50 more SK006 [dangling-ref] findings not shown")
+    assert len(json.loads(reporters.json_report([result], 0))["findings"]) >= 250
