@@ -9,6 +9,7 @@ one vectorised batch (:mod:`scenekit.lint.slabs`) and cached with the mesh's pro
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import stat
@@ -251,15 +252,36 @@ def _check_crossed_twice(ctx: Context, meshes: list[tuple[Shape, MeshInfo | None
         )
 
 
+@functools.lru_cache(maxsize=1024)
+def _realdir(folder: str) -> str:
+    """``realpath`` of a folder, once per folder (symlinked ``meshes/`` included)."""
+    return os.path.realpath(folder)
+
+
+def _really_inside(path: Path, root: Path) -> bool:
+    """Whether ``path`` stays inside ``root`` once symlinks are followed (the folder it is in
+    is resolved once per folder; the file itself only when it is a link)."""
+    real_root = _realdir(str(root))
+    target = (
+        os.path.realpath(path)
+        if os.path.islink(path)
+        else os.path.join(_realdir(str(path.parent)), path.name)
+    )
+    return os.path.commonpath([real_root, target]) == real_root
+
+
 def inside(ctx: Context, path: Path, raw: str | None = None) -> bool:
     """Whether ``path`` lies inside the lint root (default: the scene folder).
 
-    A relative ``raw`` path that stays inside lexically (no leading ``..`` after
-    normalisation) is accepted without touching the file system.
+    A relative ``raw`` path must stay inside lexically (no leading ``..`` after
+    normalisation) and once symlinks are followed (a linked mesh or ``meshes/`` pointing
+    outside is refused, as ``convert`` refuses it).
     """
     if raw is not None and ctx.settings.root is None and not os.path.isabs(raw):
         norm = os.path.normpath(raw.replace("\\", "/"))
-        return norm != ".." and not norm.startswith("../")
+        if norm == ".." or norm.startswith("../"):
+            return False
+        return _really_inside(path, ctx.scene_dir)
     root = (ctx.settings.root or ctx.scene_dir).resolve()
     try:
         path.resolve().relative_to(root)

@@ -229,3 +229,33 @@ def test_thousands_of_findings_are_capped_per_rule_in_text(tmp_path: Path) -> No
     assert sum(": SK006 [dangling-ref]" in line for line in out) == reporters.MAX_TEXT_PER_RULE
     assert out[-1].startswith("... and 50 more SK006 [dangling-ref] findings not shown")
     assert len(json.loads(reporters.json_report([result], 0))["findings"]) >= 250
+
+
+def test_symlinked_mesh_leaving_the_folder_is_refused_like_convert(tmp_path: Path) -> None:
+    """A mesh (or meshes/ folder) that is a symlink to outside fails SK402, as convert refuses."""
+    from scenekit.scene.mesh_io import ply_bytes
+
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    v = [[0, 0, 0], [1, 0, 0], [0, 1, 0]]
+    import numpy as np
+
+    (outside / "w.ply").write_bytes(ply_bytes(np.array(v, np.float32), np.array([[0, 1, 2]])))
+    scene_dir = tmp_path / "scene"
+    (scene_dir / "meshes").mkdir(parents=True)
+    (scene_dir / "meshes" / "ok.ply").write_bytes((outside / "w.ply").read_bytes())
+    (scene_dir / "meshes" / "link.ply").symlink_to(outside / "w.ply")
+    (scene_dir / "linked").symlink_to(outside, target_is_directory=True)
+
+    def scene(filename: str) -> Path:
+        p = scene_dir / f"s_{filename.replace('/', '_')}.xml"
+        p.write_text(
+            '<scene version="2.1.0"><bsdf type="itu-radio-material" id="c">'
+            '<string name="type" value="concrete"/></bsdf><shape type="ply" id="mesh-w">'
+            f'<string name="filename" value="{filename}"/><ref id="c"/></shape></scene>'
+        )
+        return p
+
+    assert _lint(scene("meshes/ok.ply")) == []
+    assert [c for c, _ in _lint(scene("meshes/link.ply"))] == ["SK402"]
+    assert [c for c, _ in _lint(scene("linked/w.ply"))] == ["SK402"]
