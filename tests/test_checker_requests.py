@@ -120,6 +120,9 @@ def test_cache_key_covers_model_and_prompt_version(chat_server: Server, tmp_path
     assert len(server.requests) == 2
     review(OpenAIChecker(fast_config(server.url, model="other-model")), scene, cache=cache)
     assert len(server.requests) == 4
+    other = chat_server(good_script)  # the same model name on another server: asked again
+    review(OpenAIChecker(fast_config(other.url)), scene, cache=cache)
+    assert len(other.requests) == 2
     p = load_prompts()
     bumped = PromptTemplates(version="material-check-3", system=p.system, user=p.user)
     review(OpenAIChecker(fast_config(server.url)), scene, cache=cache, prompts=bumped)

@@ -52,6 +52,8 @@ class CacheKey:
     prompt_sha256: str
     checker: str
     model: str
+    endpoint: str
+    """The server asked (another server running the "same" model may answer otherwise)."""
     class_text: str
     table_version: str
     table_sha256: str

@@ -235,6 +235,7 @@ def review_scene(
             prompt_sha256=prompts.sha256,
             checker=checker.name,
             model=checker.model,
+            endpoint=str(getattr(checker, "url", "")),
             class_text=cls.text(),
             table_version=table.version,
             table_sha256=review.table_sha256,
