@@ -127,6 +127,9 @@ class StructureConfig(_Section):
         description="extend a wall end to a perpendicular wall this close [m] (occluded corners)",
     )
     merge_offset_m: float = Field(0.06, gt=0, description="merge parallel planes closer than [m]")
+    doorway_max_width_m: float = Field(
+        1.6, ge=0, description="join collinear walls whose ends are this close (a doorway) [m]"
+    )
     grid_m: float = Field(0.1, gt=0, description="opening grid cell [m]")
     opening_min_width_m: float = Field(0.5, gt=0)
     opening_min_height_m: float = Field(0.4, gt=0)
@@ -134,6 +137,9 @@ class StructureConfig(_Section):
         0.5, gt=0, le=1, description="share of rays crossing a cell that pass it"
     )
     door_min_height_m: float = Field(1.7, gt=0)
+    door_height_m: float = Field(
+        2.1, gt=0, description="height given to a doorway whose top was never seen [m]"
+    )
     door_max_sill_m: float = Field(0.15, ge=0)
     doors_closed: bool = Field(True, description="emit door_### quads filling doorways")
     clutter_eps_m: float = Field(0.12, gt=0, description="DBSCAN radius [m]")

@@ -335,6 +335,31 @@ def _drop_shadowed(faces: list[_Face], cfg: StructureConfig) -> list[_Face]:
     return keep
 
 
+def _drop_fronts(walls: list[WallModel], depth_m: float = 0.8) -> list[WallModel]:
+    """Drop one-face walls standing up to ``depth_m`` [m] in front of a longer parallel wall.
+
+    Under an inferred ceiling a shelf's front rises above the sensor like a wall (the sensor
+    never sees over it in a small room); it is shorter than the wall it stands against, in
+    front of it, and only its front face is seen. Its points stay clutter.
+    """
+    keep = []
+    for a in walls:
+        front = False
+        for b in walls:
+            d = float(a.normal @ b.normal)
+            if b is a or a.both_faces or abs(d) < 0.98 or b.length() <= a.length():
+                continue
+            off, u0, u1 = (a.offset, a.u0, a.u1) if d > 0 else (-a.offset, -a.u1, -a.u0)
+            gap = abs(off - b.offset) - 0.5 * (a.thickness + b.thickness)
+            overlap = min(u1, b.u1) - max(u0, b.u0)
+            if -0.05 <= gap <= depth_m and overlap > 0.8 * a.length():
+                front = True
+                break
+        if not front:
+            keep.append(a)
+    return keep
+
+
 def _walls_from_faces(faces: list[_Face], cfg: StructureConfig) -> list[WallModel]:
     """Group faces into walls (opposite faces a wall thickness apart, or coplanar overlapping).
 
@@ -388,6 +413,66 @@ def _walls_from_faces(faces: list[_Face], cfg: StructureConfig) -> list[WallMode
             WallModel(normal=ref, offset=centre, u0=u0, u1=u1, thickness=thickness, both_faces=both)
         )
     return walls
+
+
+def _seen_over(face: _Face, ray_origins: F64, ray_points: F64, ceiling_z: float) -> bool:
+    """Whether rays passed over the face's top and ended beyond its plane (furniture).
+
+    Under a level LiDAR a shelf's side rises well above the sensor like a wall; what tells
+    them apart is free space above it: rays that cross its plane above its top, within its
+    length, and return from behind it (the wall the shelf stands against). A wall's top is
+    never passed over (it reaches the ceiling). At least 20 such rays, and 5 % of the face's
+    points, make it furniture.
+    """
+    n, off = face.normal, face.offset
+    do = ray_origins @ n - off
+    dp = ray_points @ n - off
+    cross = (do > 0.05) & (dp < -0.1)
+    if not cross.any():
+        return False
+    s = do[cross] / (do[cross] - dp[cross])
+    x = ray_origins[cross] + s[:, None] * (ray_points[cross] - ray_origins[cross])
+    u = x @ np.array([-n[1], n[0], 0.0])
+    over = (u > face.u0) & (u < face.u1) & (x[:, 2] > face.z1 + 0.1) & (x[:, 2] < ceiling_z - 0.1)
+    count = int(over.sum())
+    return count >= max(20, int(0.05 * face.count))
+
+
+def _merge_doorways(walls: list[WallModel], cfg: StructureConfig) -> list[WallModel]:
+    """Join collinear walls whose ends are at most ``doorway_max_width_m`` apart.
+
+    A level LiDAR rarely sees the lintel above an open doorway, so the wall's face breaks
+    there and becomes two walls; joined, the doorway is found as an opening of one wall.
+    Collinear: normals within 2 deg, centre planes within ``merge_offset_m``. The joined wall
+    keeps the length-weighted thickness and is measured if either part was.
+    """
+    cos_tol = np.cos(np.radians(2.0))
+    out: list[WallModel] = []
+    for w in sorted(
+        walls, key=lambda x: (round(float(np.arctan2(x.normal[1], x.normal[0])), 2), x.u0)
+    ):
+        merged = False
+        for o in out:
+            d = float(o.normal @ w.normal)
+            if abs(d) < cos_tol:
+                continue
+            # w in o's frame (flip it when its normal points the other way)
+            off, u0, u1 = (w.offset, w.u0, w.u1) if d > 0 else (-w.offset, -w.u1, -w.u0)
+            if abs(off - o.offset) > cfg.merge_offset_m:
+                continue
+            gap = max(u0 - o.u1, o.u0 - u1)
+            if gap > cfg.doorway_max_width_m:
+                continue
+            la, lb = o.length(), u1 - u0
+            o.thickness = (o.thickness * la + w.thickness * lb) / max(la + lb, 1e-9)
+            o.both_faces = o.both_faces or w.both_faces
+            o.offset = (o.offset * la + off * lb) / max(la + lb, 1e-9)
+            o.u0, o.u1 = min(o.u0, u0), max(o.u1, u1)
+            merged = True
+            break
+        if not merged:
+            out.append(w)
+    return out
 
 
 def _wall_order(w: WallModel) -> tuple[float, float, float]:
@@ -503,9 +588,18 @@ def _openings(
         # keep a margin from the wall ends (corners are not openings)
         if rect.u0 < wall.u0 + 0.05 or rect.u1 > wall.u1 - 0.05:
             continue
-        is_door = rect.z0 <= z0 + cfg.door_max_sill_m and rect.z1 - rect.z0 >= cfg.door_min_height_m
+        on_floor = rect.z0 <= z0 + cfg.door_max_sill_m
+        # a level sensor sees a doorway only up to its own visibility, never the lintel: an
+        # opening on the floor with no wall return above it is a door of typical height
+        inset = 0.1 * (rect.u1 - rect.u0)  # away from the jambs' stray returns
+        cols = (hu > rect.u0 + inset) & (hu < rect.u1 - inset)
+        top_unseen = int(np.sum(cols & (hz > rect.z1 + 0.05))) < 10
+        is_door = on_floor and (rect.z1 - rect.z0 >= cfg.door_min_height_m or top_unseen)
         if is_door:
-            rect = Rect(rect.u0, rect.u1, z0, rect.z1)
+            top = rect.z1
+            if top_unseen and top - z0 < cfg.door_min_height_m:
+                top = min(z1, z0 + cfg.door_height_m)
+            rect = Rect(rect.u0, rect.u1, z0, top)
         out.append(("door" if is_door else "window", rect))
     return out
 
@@ -663,11 +757,16 @@ def extract_structure(
                 snapped.append((n, idx))
             vertical = snapped
     faces: list[_Face] = []
+    r_o = view_origins if ray_origins is None else ray_origins
+    r_p = points if ray_points is None else ray_points
     for n, idx in vertical:
         for face in _split_face(
             n, points[idx], cfg, None if view_origins is None else view_origins[idx]
         ):
             tall = face.z1 >= need_top and face.z1 - face.z0 >= cfg.min_wall_height_m
+            if tall and ceiling_inferred is not None and r_o is not None:
+                # its top was not seen against a ceiling: a wall if no ray passed over it
+                tall = not _seen_over(face, r_o, r_p, ceiling_z)
             mid = np.median(face.points[:, :2], axis=0)
             inside = bool(np.all((mid > inside_lo) & (mid < inside_hi)))
             low = face.z0 <= floor_z + 1.0
@@ -681,11 +780,12 @@ def extract_structure(
             ):
                 faces.append(face)
                 used[idx] = True
-    walls = _walls_from_faces(faces, cfg)
+    walls = _merge_doorways(_walls_from_faces(faces, cfg), cfg)
+    if ceiling_inferred is not None:
+        walls = _drop_fronts(walls)
     walls = [w for w in walls if w.length() >= cfg.min_wall_length_m]
     _snap_ends(walls, reach=cfg.corner_snap_m)
-    r_o = view_origins if ray_origins is None else ray_origins
-    r_p = points if ray_points is None else ray_points
+    walls = [w for w in walls if w.length() >= cfg.min_wall_length_m]  # snapping can shorten
     objects: dict[str, tuple[str, F64, I64]] = {}
     # floor and ceiling: the walls' bounding rectangle in the Manhattan frame
     c, s = np.cos(yaw), np.sin(yaw)

@@ -156,3 +156,23 @@ def test_cli_run_prints_the_check_and_exits_1(level_bundle: Path, tmp_path: Path
     assert res.exit_code == 1, res.output
     assert "RC003 ceiling inferred, not observed" in res.output
     assert "not simulated" in res.output
+
+
+def test_level_mount_finds_doorways_and_windows(
+    level_scene: tuple[Path, ReconstructResult],
+) -> None:
+    """The lintel is never seen: the doorway is a door of typical height, not a split wall.
+
+    Measured (this bundle): windows 2/2 and doors 1/1 found, 2 of 3 within 10 cm at every
+    corner; 7 walls for 5 (a free-standing shelf's faces); before doorway joining, the
+    unseen-top door rule and shelf fronts, 0 doors and more split walls.
+    """
+    _, result = level_scene
+    ev = result.report["evaluation"]
+    counts = ev["object_counts"]
+    assert counts["door"]["reconstructed"] == counts["door"]["ground_truth"] == 1
+    assert counts["window"]["reconstructed"] == counts["window"]["ground_truth"] == 2
+    assert counts["wall"]["reconstructed"] <= counts["wall"]["ground_truth"] + 2
+    assert ev["openings"]["recall"] >= 0.6
+    doors = [r for w in result.structure.walls for k, r in w.openings if k == "door"]
+    assert len(doors) == 1 and abs(doors[0].z1 - 2.1) < 0.1  # door height, GT 2.1 m
