@@ -176,3 +176,23 @@ def test_level_mount_finds_doorways_and_windows(
     assert ev["openings"]["recall"] >= 0.6
     doors = [r for w in result.structure.walls for k, r in w.openings if k == "door"]
     assert len(doors) == 1 and abs(doors[0].z1 - 2.1) < 0.1  # door height, GT 2.1 m
+
+
+def test_cli_reconstruct_prints_checks_and_exits_1_on_error(
+    level_bundle: Path, tmp_path: Path
+) -> None:
+    from typer.testing import CliRunner
+
+    from scenekit.cli.main import app
+
+    cfg = tmp_path / "r.toml"
+    cfg.write_text('[plausibility]\nlevel = {RC003 = "error"}\n')
+    out = tmp_path / "scene"
+    res = CliRunner().invoke(
+        app, ["reconstruct", str(level_bundle), "-o", str(out), "--config", str(cfg)]
+    )
+    assert res.exit_code == 1, res.output
+    text = " ".join(res.output.split())
+    assert "error RC003 ceiling inferred, not observed" in text
+    assert "failed the plausibility gate" in text
+    assert (out / "scene.xml").is_file()  # the scene is written, so it can be inspected
