@@ -267,19 +267,57 @@ def tree_sha256(root: Path, *, skip: tuple[str, ...] = ()) -> str:
 # the scenekit code each stage runs (relative to the package): part of its key, so a
 # changed implementation redoes the stage even at the same version number
 STAGE_CODE: dict[str, tuple[str, ...]] = {
-    "reconstruct": ("scan",),
-    "materials": ("materials", "scene"),
-    "lint": ("lint",),
-    "simulate": ("rt", "dataset"),
+    # reconstruct also names and assigns materials (export), so it runs materials/ and scene/
+    "reconstruct": ("scan", "materials", "scene", "errors.py"),
+    "materials": ("materials", "scene", "errors.py"),
+    "lint": ("lint", "materials", "scene"),
+    "simulate": ("rt", "dataset", "materials", "scene"),
     "ground_truth": ("materials", "scene", "rt", "dataset"),
-    "fidelity": ("fidelity.py",),
-    "report": ("report", "fidelity.py"),
+    "fidelity": ("fidelity.py", "dataset"),
+    "report": ("report", "fidelity.py", "dataset"),
 }
+
+# the shipped data each stage reads (the ITU table, naming rules, checker prompts)
+STAGE_DATA: dict[str, tuple[str, ...]] = {
+    "reconstruct": ("material_tables",),
+    "materials": ("material_tables", "prompts"),
+    "lint": ("material_tables",),
+    "simulate": ("material_tables",),
+    "ground_truth": ("material_tables",),
+}
+
+# stages whose output depends on the ray tracer: its versions and the variant (CPU/GPU)
+BACKEND_STAGES = ("simulate", "ground_truth")
+
+
+def _backend_identity() -> str:
+    """Installed sionna-rt / mitsuba / drjit versions and the variant a run would use."""
+    import importlib.metadata
+
+    from scenekit.rt.backend import choose_variant
+
+    parts = []
+    for dist in ("sionna-rt", "mitsuba", "drjit"):
+        try:
+            parts.append(f"{dist}={importlib.metadata.version(dist)}")
+        except importlib.metadata.PackageNotFoundError:
+            parts.append(f"{dist}=absent")
+    try:
+        parts.append(f"variant={choose_variant().variant}")
+    except ScenekitError as exc:  # the stage itself will fail with this message
+        parts.append(f"variant=error:{exc.message}")
+    return ";".join(parts)
 
 
 @functools.cache
 def code_sha256(stage: str) -> str:
-    """sha256 of the scenekit source files stage ``stage`` runs (``*.py``, sorted)."""
+    """sha256 of everything besides its inputs that decides stage ``stage``'s output.
+
+    The scenekit source files it runs (``*.py``, sorted), the shipped tables and prompts it
+    reads, and for the ray-tracing stages the backend versions and variant.
+    """
+    from scenekit.resources import material_tables_dir, prompts_dir
+
     root = Path(__file__).resolve().parent
     h = hashlib.sha256()
     for part in STAGE_CODE[stage]:
@@ -287,6 +325,14 @@ def code_sha256(stage: str) -> str:
         files = [p] if p.is_file() else sorted(p.rglob("*.py"))
         for f in files:
             h.update(f.relative_to(root).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
+    folders = {"material_tables": material_tables_dir, "prompts": prompts_dir}
+    for name in STAGE_DATA.get(stage, ()):
+        folder = folders[name]()
+        for f in sorted(folder.glob("*")):
+            if f.is_file():
+                h.update(f"{name}/{f.name}".encode() + b"\0" + f.read_bytes() + b"\0")
+    if stage in BACKEND_STAGES:
+        h.update(_backend_identity().encode())
     return h.hexdigest()
 
 

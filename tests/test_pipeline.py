@@ -276,3 +276,30 @@ def test_cli_lint_errors_exit_1_with_the_findings(tmp_path: Path) -> None:
     assert res.exit_code == 1, res.output
     assert "lint finding" in res.output
     assert "SK" in res.output and "concrete" in res.output
+
+
+def test_stage_keys_cover_tables_prompts_and_backend(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A changed ITU table or prompt redoes the stages that read it; versions key simulate."""
+    import scenekit.resources
+    from scenekit import pipeline
+
+    real = scenekit.resources.material_tables_dir()
+    copy = tmp_path / "material_tables"
+    import shutil
+
+    shutil.copytree(real, copy)
+    pipeline.code_sha256.cache_clear()
+    before = {s: pipeline.code_sha256(s) for s in pipeline.STAGE_CODE}
+    (copy / "itu_p2040.toml").write_text(
+        (copy / "itu_p2040.toml").read_text(encoding="utf-8") + "\n# edited\n", encoding="utf-8"
+    )
+    monkeypatch.setattr(scenekit.resources, "material_tables_dir", lambda: copy)
+    pipeline.code_sha256.cache_clear()
+    after = {s: pipeline.code_sha256(s) for s in pipeline.STAGE_CODE}
+    pipeline.code_sha256.cache_clear()
+    changed = {s for s in before if before[s] != after[s]}
+    assert changed == {"reconstruct", "materials", "lint", "simulate", "ground_truth"}
+    ident = pipeline._backend_identity()
+    assert "sionna-rt=" in ident and "mitsuba=" in ident and "variant=" in ident

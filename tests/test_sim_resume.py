@@ -143,3 +143,11 @@ def test_sigkill_then_resume_is_byte_identical(tmp_path: Path) -> None:
     cfg.write_text(changed)
     res = runner.invoke(app, ["simulate", str(scene), "-c", str(cfg), "-o", str(run), "--resume"])
     assert res.exit_code == 2 and "config_sha256 changed" in res.stderr
+    # a run started with another ray tracer is not continued with this one
+    cfg.write_text(changed.replace("max_depth = 2", "max_depth = 1"))
+    ident = json.loads((run / "run.json").read_text())
+    assert ident["variant"] and ident["mitsuba_version"]
+    ident["mitsuba_version"] = "0.0.1"
+    (run / "run.json").write_text(json.dumps(ident))
+    res = runner.invoke(app, ["simulate", str(scene), "-c", str(cfg), "-o", str(run), "--resume"])
+    assert res.exit_code == 2 and "mitsuba_version changed" in res.stderr

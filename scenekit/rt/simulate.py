@@ -85,12 +85,22 @@ def shard_name(k: int) -> str:
 
 
 def _run_identity(cfg: SimulationConfig, src: SceneSource, n_rx: int) -> dict[str, Any]:
+    """What a resumed run must share with the run it continues: the shards' inputs, and the
+    ray tracer that computed them (a resume on another version or variant would mix shards)."""
+    from scenekit.rt.backend import configure, versions
+
+    v = versions()
     return {
         "schema_version": SCHEMA_VERSION,
         "config_sha256": cfg.sha256(),
         "scene_sha256": src.sha256,
         "n_receivers": n_rx,
         "receivers_per_shard": cfg.shard_size(),
+        "scenekit_version": __version__,
+        "sionna_rt_version": v["sionna-rt"],
+        "mitsuba_version": v["mitsuba"],
+        "drjit_version": v["drjit"],
+        "variant": configure().variant,
     }
 
 
