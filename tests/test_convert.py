@@ -251,3 +251,22 @@ def test_existing_output_needs_force_and_keeps_other_folders(tmp_path: Path) -> 
     code, _, err = _run("convert", str(src), "-o", str(precious), "--force")
     assert code == 2 and "not a scene dir" in err
     assert (precious / "thesis.tex").read_text(encoding="utf-8") == "x"
+
+
+def test_serialized_zlib_bomb_is_refused_not_inflated(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A .serialized mesh that inflates past the cap is a one-line MeshError, read bounded."""
+    import struct
+    import zlib
+
+    from scenekit.errors import MeshError
+    from scenekit.scene import mesh_io
+
+    path = tmp_path / "bomb.serialized"
+    body = struct.pack("<I", 0x1000) + b"bomb\0" + struct.pack("<QQ", 10**6, 10**6)
+    path.write_bytes(struct.pack("<HH", 0x041C, 4) + zlib.compress(body + b"\0" * (8 << 20), 9))
+    assert path.stat().st_size < 64 * 1024  # 8 MiB of zeros, deflated
+    monkeypatch.setattr(mesh_io, "MAX_SERIALIZED_BYTES", 1 << 20)
+    with pytest.raises(MeshError, match="inflates to more than 1 MiB"):
+        mesh_io.read_serialized(path)

@@ -108,6 +108,8 @@ def read_mesh(path: Path, shape_index: int = 0) -> tuple[Vertices, Faces]:
 
 _SER_MAGIC = 0x041C
 _HAS_NORMALS, _HAS_TEXCOORDS, _HAS_COLORS = 0x0001, 0x0002, 0x0008
+MAX_SERIALIZED_BYTES = 1 << 30
+"""Largest inflated mesh [bytes] read from a .serialized file (deflate inflates up to ~1000x)."""
 _SINGLE, _DOUBLE = 0x1000, 0x2000
 
 
@@ -129,10 +131,17 @@ def read_serialized(path: Path, shape_index: int = 0) -> tuple[Vertices, Faces]:
     magic, version = struct.unpack_from("<HH", data, start)
     if magic != _SER_MAGIC:
         raise MeshError(f"mesh {shape_index}: bad magic", path=path)
+    inflate = zlib.decompressobj()
     try:
-        body = zlib.decompressobj().decompress(data[start + 4 :])
+        body = inflate.decompress(data[start + 4 :], MAX_SERIALIZED_BYTES)
     except zlib.error as exc:
         raise MeshError(f"mesh {shape_index}: corrupt zlib stream ({exc})", path=path) from None
+    if inflate.unconsumed_tail:  # more to inflate than the cap: a zlib bomb or a huge mesh
+        raise MeshError(
+            f"mesh {shape_index} inflates to more than {MAX_SERIALIZED_BYTES >> 20} MiB",
+            path=path,
+            hint="split the mesh, or raise scenekit.scene.mesh_io.MAX_SERIALIZED_BYTES",
+        )
     try:
         pos = 0
         flags = struct.unpack_from("<I", body, pos)[0]
