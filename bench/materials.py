@@ -125,15 +125,10 @@ def rf_rmse(
     gt = bundle / "ground_truth" / "scene"
     cfg = _sim_config(rooms)
     table = load_itu_table()
+    truth = read_scene_dir(gt)
+    bare = tuple(o.model_copy(update={"evidence": None, "provenance": None}) for o in truth.objects)
     names_only = assign_materials(
-        read_scene_dir(gt).model_copy(
-            update={
-                "objects": tuple(
-                    o.model_copy(update={"evidence": None, "provenance": None})
-                    for o in read_scene_dir(gt).objects
-                )
-            }
-        ),
+        truth.model_copy(update={"objects": bare}),
         load_naming_rules(table=table),
         table,
         3.5e9,

@@ -91,6 +91,13 @@ class PlausibilityError(ScenekitError):
 
     exit_code = 1
 
-    def __init__(self, message: str, findings: list[dict[str, str]], **kw: object) -> None:
-        super().__init__(message, **kw)  # type: ignore[arg-type]
+    def __init__(
+        self,
+        message: str,
+        findings: list[dict[str, str]],
+        *,
+        path: Path | str | None = None,
+        hint: str | None = None,
+    ) -> None:
+        super().__init__(message, path=path, hint=hint)
         self.findings = findings

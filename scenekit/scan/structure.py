@@ -415,29 +415,6 @@ def _walls_from_faces(faces: list[_Face], cfg: StructureConfig) -> list[WallMode
     return walls
 
 
-def _seen_over(face: _Face, ray_origins: F64, ray_points: F64, ceiling_z: float) -> bool:
-    """Whether rays passed over the face's top and ended beyond its plane (furniture).
-
-    Under a level LiDAR a shelf's side rises well above the sensor like a wall; what tells
-    them apart is free space above it: rays that cross its plane above its top, within its
-    length, and return from behind it (the wall the shelf stands against). A wall's top is
-    never passed over (it reaches the ceiling). At least 20 such rays, and 5 % of the face's
-    points, make it furniture.
-    """
-    n, off = face.normal, face.offset
-    do = ray_origins @ n - off
-    dp = ray_points @ n - off
-    cross = (do > 0.05) & (dp < -0.1)
-    if not cross.any():
-        return False
-    s = do[cross] / (do[cross] - dp[cross])
-    x = ray_origins[cross] + s[:, None] * (ray_points[cross] - ray_origins[cross])
-    u = x @ np.array([-n[1], n[0], 0.0])
-    over = (u > face.u0) & (u < face.u1) & (x[:, 2] > face.z1 + 0.1) & (x[:, 2] < ceiling_z - 0.1)
-    count = int(over.sum())
-    return count >= max(20, int(0.05 * face.count))
-
-
 def _merge_doorways(walls: list[WallModel], cfg: StructureConfig) -> list[WallModel]:
     """Join collinear walls whose ends are at most ``doorway_max_width_m`` apart.
 
@@ -764,9 +741,6 @@ def extract_structure(
             n, points[idx], cfg, None if view_origins is None else view_origins[idx]
         ):
             tall = face.z1 >= need_top and face.z1 - face.z0 >= cfg.min_wall_height_m
-            if tall and ceiling_inferred is not None and r_o is not None:
-                # its top was not seen against a ceiling: a wall if no ray passed over it
-                tall = not _seen_over(face, r_o, r_p, ceiling_z)
             mid = np.median(face.points[:, :2], axis=0)
             inside = bool(np.all((mid > inside_lo) & (mid < inside_hi)))
             low = face.z0 <= floor_z + 1.0
