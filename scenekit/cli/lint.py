@@ -77,6 +77,8 @@ Examples:
 
 `scenekit lint scene.xml --fix --unsafe-fixes`
 
+`scenekit lint ris/ --allow-outside ris/shared_meshes`
+
 `scenekit lint --explain SK102`
 """
 
@@ -169,6 +171,15 @@ def lint(
             "--rules", help="Extra naming-rules TOML file (repeatable).", show_default=False
         ),
     ] = None,
+    allow_outside: Annotated[
+        list[Path] | None,
+        typer.Option(
+            "--allow-outside",
+            help="A folder outside the scene's that mesh paths and includes may lead to "
+            "(a shared meshes/ folder); repeatable. Adds to the config's allow-outside.",
+            show_default=False,
+        ),
+    ] = None,
     mesh_data: Annotated[
         bool,
         typer.Option(
@@ -204,6 +215,7 @@ def lint(
             rules=list(rules or []),
             check_mesh_data=mesh_data,
             unsafe_fixes=unsafe_fixes,
+            allow_outside=list(allow_outside or []),
         )
         run, threshold = build_run(paths, config, overrides)
         results, skipped = lint_paths(paths, run, fix=fix)

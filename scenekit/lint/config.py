@@ -11,6 +11,7 @@ Keys are kebab-case, as in ruff::
     band-hz = [24.25e9, 29.5e9]      # ... or over a whole band [Hz]
     naming-rules = ["naming.toml"]   # extra naming rules (relative to this file)
     exclude = ["build/**"]
+    allow-outside = ["shared/meshes"]  # folders mesh paths may lead to (relative to this file)
     unsafe-fixes = false             # true: offer fixes that change the physics (as ruff)
     [tool.scenekit.lint.severity]
     SK116 = "note"                   # or "off"
@@ -57,6 +58,7 @@ class LintConfig(BaseModel):
     check_mesh_data: bool = True
     allow_suppressions: bool = True
     exclude: list[str] = Field(default_factory=list)
+    allow_outside: list[str] = Field(default_factory=list)
     unsafe_fixes: bool = False
 
     @field_validator("band_hz")

@@ -68,6 +68,11 @@ class Shape:
     dangling: bool  # its <ref> points nowhere
 
     @property
+    def label(self) -> str:
+        """How messages name it: ``"mesh-wall"``, or ``<shape type="obj">`` without an id."""
+        return f'"{self.id}"' if self.id else f'<shape type="{self.type}">'
+
+    @property
     def object_name(self) -> str | None:
         """Sionna's object name (id without ``mesh-``)."""
         return object_name(self.id) if self.id is not None else None
@@ -83,11 +88,32 @@ class Settings:
     naming_rules: object | None = None  # scenekit.materials.rules.NamingRules
     itu_table: ItuTable | None = None
     root: Path | None = None  # folder scene paths may not leave (default: the scene's folder)
+    allow_outside: tuple[Path, ...] = ()  # further folders paths may lead to (shared meshes)
+
+
+@dataclass
+class Doc:
+    """One parsed file of a scene: the main file or a fragment it includes."""
+
+    path: Path
+    data: bytes
+    root: etree._Element
+    locator: Locator
+    index: dict[etree._Element, int] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not self.index:
+            self.index = {e: i for i, e in enumerate(self.root.iter(etree.Element))}
 
 
 @dataclass
 class Context:
-    """One file being linted."""
+    """One scene being linted, as Mitsuba assembles it from its file and its includes.
+
+    ``path``/``data``/``root``/``locator`` are the main file's; ``elements`` is the assembled
+    scene in document order, each ``<include>`` followed by the included file's elements
+    (the fragment's own ``<scene>`` root left out). Findings land in the file an element is in.
+    """
 
     path: Path
     data: bytes
@@ -96,42 +122,118 @@ class Context:
     settings: Settings
     elements: list[etree._Element]
     findings: list[Finding] = field(default_factory=list)
-    _index: dict[etree._Element, int] = field(default_factory=dict)
     defaults: dict[str, str] = field(default_factory=dict)
     ids: dict[str, list[etree._Element]] = field(default_factory=dict)
     materials: list[Material] = field(default_factory=list)
     shapes: list[Shape] = field(default_factory=list)
     referenced: set[str] = field(default_factory=set)
-    has_includes: bool = False
+    has_includes: bool = False  # an <include> could not be resolved: ids may be missing
     enabled: frozenset[str] | None = None  # the codes this file reports (None: every rule)
+    docs: list[Doc] = field(default_factory=list)
+    _doc_of: dict[etree._Element, Doc] = field(default_factory=dict)
+    _included: dict[etree._Element, etree._Element] = field(default_factory=dict)
+    _parent: dict[etree._Element, etree._Element] = field(default_factory=dict)
 
     def wants(self, code: str) -> bool:
         """Whether ``code`` is reported for this file (to skip work nobody reads)."""
         return self.enabled is None or code in self.enabled
 
     def __post_init__(self) -> None:
-        self._index = {e: i for i, e in enumerate(self.elements)}
+        main = Doc(self.path, self.data, self.root, self.locator)
+        self.docs = [main]
+        self._doc_of = dict.fromkeys(main.index, main)
+
+    @property
+    def main(self) -> Doc:
+        """The file the user named."""
+        return self.docs[0]
 
     @property
     def scene_dir(self) -> Path:
-        """Folder that relative mesh paths resolve against."""
+        """Folder that relative mesh paths resolve against (the main file's, in fragments too:
+        Mitsuba resolves them with the scene's file resolver)."""
         return self.path.parent
+
+    # -- assembly ---------------------------------------------------------------------
+
+    def add_fragment(self, include: etree._Element, doc: Doc) -> list[etree._Element]:
+        """Splice ``doc`` in at ``include``; returns its elements in assembled order."""
+        self.docs.append(doc)
+        for e in doc.index:
+            self._doc_of[e] = doc
+        self._included[include] = doc.root
+        parent = self.parent(include)
+        if doc.root.tag == "scene":
+            tops = [c for c in doc.root if isinstance(c.tag, str)]
+            elements = [e for e in doc.index if e is not doc.root]
+        else:
+            tops = [doc.root]
+            elements = list(doc.index)
+        if parent is not None:
+            for c in tops:
+                self._parent[c] = parent
+        return elements
+
+    def doc(self, elem: etree._Element | None) -> Doc:
+        """The file ``elem`` comes from (the main file for None)."""
+        return self._doc_of.get(elem, self.docs[0]) if elem is not None else self.docs[0]
+
+    def in_main(self, elem: etree._Element) -> bool:
+        """Whether ``elem`` is in the main file (the only file ``--fix`` edits)."""
+        return self.doc(elem) is self.docs[0]
+
+    def parent(self, elem: etree._Element) -> etree._Element | None:
+        """Parent in the assembled scene (a fragment's top elements hang under the include's)."""
+        return self._parent.get(elem, elem.getparent())
+
+    def is_top(self, elem: etree._Element) -> bool:
+        """Whether ``elem`` sits directly under the assembled ``<scene>``."""
+        return self.parent(elem) is self.root
+
+    def children(self, elem: etree._Element) -> list[etree._Element]:
+        """Child elements in the assembled scene (``<include>``s replaced by what they bring)."""
+        out: list[etree._Element] = []
+        for c in elem:
+            if not isinstance(c.tag, str):
+                continue
+            inc = self._included.get(c) if c.tag == "include" else None
+            if inc is None:
+                out.append(c)
+            elif inc.tag == "scene":
+                out.extend(self.children(inc))
+            else:
+                out.append(inc)
+        return out
+
+    def where(self, elem: etree._Element) -> str:
+        """``line N`` in the main file, ``FILE line N`` in another."""
+        doc = self.doc(elem)
+        line = doc.locator.position(self.span(elem)[0]).line
+        if doc is self.docs[0]:
+            return f"line {line}"
+        try:
+            rel = doc.path.relative_to(self.scene_dir).as_posix()
+        except ValueError:
+            rel = doc.path.as_posix()
+        return f"{rel} line {line}"
 
     # -- positions --------------------------------------------------------------------
 
     def tag(self, elem: etree._Element) -> Tag | None:
         """The locator's record of ``elem``'s start tag."""
-        i = self._index.get(elem)
-        return self.locator.tags[i] if i is not None else None
+        doc = self.doc(elem)
+        i = doc.index.get(elem)
+        return doc.locator.tags[i] if i is not None else None
 
     def span(self, elem: etree._Element, attr: str | None = None) -> tuple[int, int]:
-        """Byte span of an element's start tag, or of one attribute's value."""
+        """Byte span (in its own file) of an element's start tag, or of one attribute's value."""
         tag = self.tag(elem)
+        locator = self.doc(elem).locator
         if tag is None:  # pragma: no cover - the locator always aligns with lxml
             line = elem.sourceline or 1
-            return self.locator.line_span(line)
+            return locator.line_span(line)
         if attr is not None:
-            found = self.locator.attr_span(tag, attr)
+            found = locator.attr_span(tag, attr)
             if found is not None:
                 return found
         return tag.start, tag.tag_end
@@ -146,17 +248,20 @@ class Context:
         fix: Fix | None = None,
         span: tuple[int, int] | None = None,
     ) -> None:
-        """Record a finding at ``elem`` (or ``attr`` of it, or an explicit byte span)."""
+        """Record a finding at ``elem`` (or ``attr`` of it, or an explicit byte span), in the
+        file ``elem`` is in."""
         if span is None:
             span = self.span(elem, attr) if elem is not None else (0, 0)
         start, end = span
+        doc = self.doc(elem)
+        locator = doc.locator
         self.findings.append(
             Finding(
                 code=code,
                 message=message,
-                path=self.path,
-                start=self.locator.position(start),
-                end=self.locator.position(end) if end > start else self.locator.position(start),
+                path=doc.path,
+                start=locator.position(start),
+                end=locator.position(end) if end > start else locator.position(start),
                 offset=start,
                 fix=fix,
             )
@@ -192,19 +297,24 @@ def find_prop(
 
 
 def build_structure(ctx: Context) -> None:
-    """Fill ``ctx.defaults``, ``ids``, ``materials``, ``shapes`` and ``referenced``."""
-    root = ctx.root
+    """Fill ``ctx.defaults``, ``ids``, ``materials``, ``shapes`` and ``referenced``.
+
+    Sionna's ``process_xml`` sees the main file's text only: the legacy ``mat-itu_*`` rewrite
+    and its "bsdf without id" check apply there; a fragment's bsdfs reach Mitsuba as written.
+    """
+    shapes: list[etree._Element] = []
     for elem in ctx.elements:
         eid = elem.get("id")
-        if eid is not None and elem.tag != "ref":
+        tag = elem.tag
+        if eid is not None and tag != "ref":
             ctx.ids.setdefault(ctx.value(elem, "id") or eid, []).append(elem)
-        if elem.tag == "default" and elem.getparent() is root:
+        if tag == "shape":
+            shapes.append(elem)
+        elif tag == "default" and ctx.is_top(elem):
             name = elem.get("name")
             if name is not None and name not in ctx.defaults:
                 ctx.defaults[name] = elem.get("value", "")
-        elif elem.tag == "include":
-            ctx.has_includes = True
-        elif elem.tag == "ref":
+        elif tag == "ref":
             rid = elem.get("id")
             if rid is not None:
                 ctx.referenced.add(ctx.value(elem, "id") or rid)
@@ -217,7 +327,7 @@ def build_structure(ctx: Context) -> None:
         raw_id = elem.get("id")
         mid = ctx.value(elem, "id") if raw_id is not None else None
         btype = ctx.value(elem, "type") or ""
-        legacy = mid is not None and legacy_itu_type(mid) is not None
+        legacy = mid is not None and legacy_itu_type(mid) is not None and ctx.in_main(elem)
         itu_type: str | None = None
         type_elem = find_prop(elem, "type", ("string",)) if legacy else find_prop(elem, "type")
         if legacy:
@@ -230,19 +340,19 @@ def build_structure(ctx: Context) -> None:
             ctx.materials.append(mat)
         return mat
 
-    for child in root:
+    for child in ctx.children(ctx.root):
         if child.tag == "bsdf":
             material(child, True)
-    for shape in root.iter("shape"):
-        for child in shape:
+    for shape in shapes:
+        for child in ctx.children(shape):
             if child.tag == "bsdf":
                 material(child, False)
     mats_by_id = {m.id: m for m in ctx.materials if m.id is not None and m.top_level}
-    for shape in root.iter("shape"):
+    for shape in shapes:
         mat: Material | None = None
         mat_elem: etree._Element | None = None
         dangling = False
-        for child in shape:
+        for child in ctx.children(shape):
             if child.tag == "bsdf":
                 mat, mat_elem = by_elem[child], child
                 break

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import re
+from collections import Counter
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,6 +27,7 @@ from scenekit.lint import (
 from scenekit.lint.context import Check, Context, Settings, build_structure
 from scenekit.lint.findings import Finding, Position, Severity
 from scenekit.lint.fixes import apply_edits
+from scenekit.lint.includes import assemble, included_files
 from scenekit.lint.locator import Locator
 from scenekit.lint.registry import BY_NAME, RULES, lookup
 from scenekit.scene.xmlsafe import MAX_DEPTH, MAX_XML_BYTES, make_parser
@@ -63,6 +65,7 @@ class FileResult:
     findings: list[Finding]
     fixed: int = 0
     changed: bool = False
+    included: list[Path] = field(default_factory=list)  # fragments linted as part of it
 
 
 # -- selection -------------------------------------------------------------------------
@@ -147,7 +150,7 @@ def _relative(path: Path, base: Path) -> str:
 
 def _finding(code: str, path: Path, message: str, line: int = 1, col: int = 1) -> Finding:
     pos = Position(max(line, 1), max(col, 1))
-    return Finding(code, message, path, pos, pos)
+    return Finding(code, " ".join(message.split()), path, pos, pos)  # one line, always
 
 
 def _utf8_error(data: bytes) -> tuple[int, str] | None:
@@ -306,6 +309,7 @@ def lint_bytes(data: bytes, path: Path, run: RunSettings) -> FileResult | None:
     ctx = Context(
         path=path, data=data, root=root, locator=locator, settings=run.settings, elements=elements
     )
+    assemble(ctx)
     build_structure(ctx)
     enabled = _enabled_for(path, run)
     ctx.enabled = enabled
@@ -314,13 +318,22 @@ def lint_bytes(data: bytes, path: Path, run: RunSettings) -> FileResult | None:
             family(ctx)
     findings = [f for f in ctx.findings if f.code in enabled]
     if run.allow_suppressions:
-        meta: list[Finding] = []
-        report = suppressions.position_report(locator, meta, path)
-        directives = suppressions.parse(locator, report)
-        findings = suppressions.apply(directives, findings)
-        suppressions.unused(directives, locator, enabled, report)
-        findings += [f for f in suppressions.apply(directives, meta) if f.code in enabled]
-    return FileResult(path, _finish(findings, path, run, enabled))
+        kept: list[Finding] = []
+        for doc in ctx.docs:  # each file's directives cover that file's findings
+            mine = [f for f in findings if f.path == doc.path]
+            meta: list[Finding] = []
+            report = suppressions.position_report(doc.locator, meta, doc.path)
+            directives = suppressions.parse(doc.locator, report)
+            kept += suppressions.apply(directives, mine)
+            suppressions.unused(directives, doc.locator, enabled, report)
+            kept += [f for f in suppressions.apply(directives, meta) if f.code in enabled]
+        paths = {doc.path for doc in ctx.docs}
+        findings = kept + [f for f in findings if f.path not in paths]
+    for f in findings:
+        if f.path != path:
+            f.fix = None  # --fix edits the file it was given, never a fragment others may share
+    included = [doc.path for doc in ctx.docs[1:]]
+    return FileResult(path, _finish(findings, path, run, enabled), included=included)
 
 
 def _enabled_for(path: Path, run: RunSettings) -> frozenset[str]:
@@ -383,7 +396,7 @@ def lint_file(path: Path, run: RunSettings, *, fix: bool = False) -> FileResult 
             break
         after = lint_bytes(new, path, run)
         if after is None or _errors(after) - _errors(result):
-            break  # a fix must never add errors; keep the last good text
+            break  # a fix must never add an error (across fragments too); keep the last good text
         data, result, applied = new, after, applied + n
     if data != original:
         from scenekit.atomic import write_bytes_atomic
@@ -401,8 +414,9 @@ def lint_file(path: Path, run: RunSettings, *, fix: bool = False) -> FileResult 
     return result
 
 
-def _errors(result: FileResult) -> set[str]:
-    return {f.code for f in result.findings if f.severity is Severity.ERROR}
+def _errors(result: FileResult) -> Counter[str]:
+    """Errors by code: a fix that adds one more of a code already present is refused too."""
+    return Counter(f.code for f in result.findings if f.severity is Severity.ERROR)
 
 
 # -- many files ------------------------------------------------------------------------
@@ -438,18 +452,21 @@ def lint_paths(
     """
     results: list[FileResult] = []
     skipped = 0
+    found: list[tuple[Path, bool]] = []
     for path, explicit in discover(paths, run):
-        if not explicit:
-            try:
-                with path.open("rb") as fh:
-                    head = fh.read(65536)
-            except OSError:
-                skipped += 1
-                continue
-            if sniff_root(head) != "scene":
-                skipped += 1
-                continue
+        if not explicit and not _is_scene_file(path):
+            skipped += 1
+            continue
+        found.append((path, explicit))
+    fragments = _fragments([p for p, _ in found], paths)
+    seen: set[tuple[str, int, str, str]] = set()
+    for path, explicit in found:
+        if not explicit and os.path.realpath(path) in fragments:
+            skipped += 1  # linted (and fixed) only as part of the scene that includes it
+            continue
         result = lint_file(path, run, fix=fix)
+        if result is not None and result.included:
+            result.findings = _first_time(result, seen)
         if result is None and explicit:
             # named on purpose: passing it as "0 scenes checked" would let a CI job pointed
             # at the wrong file go green
@@ -463,6 +480,74 @@ def lint_paths(
         else:
             results.append(result)
     return results, skipped
+
+
+def _is_scene_file(path: Path) -> bool:
+    try:
+        with path.open("rb") as fh:
+            head = fh.read(65536)
+    except OSError:
+        return False
+    return sniff_root(head) == "scene"
+
+
+def _fragments(scenes: Sequence[Path], paths: Sequence[Path]) -> set[str]:
+    """Real paths of files found in a folder scan that are parts of another scene.
+
+    A file some scanned scene includes is a fragment, and so is any other XML in a folder
+    fragments were included from when that folder is not the including scene's own (Mitsuba's
+    ``fragments/`` layout: a spare ``bsdfs-white.xml`` is still a fragment). Scenes one level
+    above a scanned folder count as includers too, so ``lint scene/fragments/`` does not lint
+    fragments as scenes.
+    """
+    includers = list(scenes)
+    for p in paths:
+        if p.is_dir():
+            parent = p.resolve().parent
+            try:
+                includers += sorted(
+                    f for f in parent.glob("*.xml") if f.is_file() and _is_scene_file(f)
+                )
+            except OSError:
+                continue
+    out: set[str] = set()
+    folders: set[str] = set()
+    includes = {os.path.realpath(s): _included_by(s) for s in includers}
+    for scene in includers:
+        here = os.path.dirname(os.path.realpath(scene))
+        for inc in includes[os.path.realpath(scene)]:
+            out.add(inc)
+            if os.path.dirname(inc) != here:
+                folders.add(os.path.dirname(inc))
+    for scene in scenes:
+        real = os.path.realpath(scene)
+        if os.path.dirname(real) in folders and not includes[real]:
+            out.add(real)
+    return out
+
+
+def _included_by(path: Path) -> list[str]:
+    """Real paths of the files ``path`` includes (empty when it cannot be read)."""
+    try:
+        data = read_scene_bytes(path)
+    except SceneFormatError:
+        return []
+    if b"<include" not in data:
+        return []
+    return [os.path.realpath(p) for p in included_files(path, data)]
+
+
+def _first_time(result: FileResult, seen: set[tuple[str, int, str, str]]) -> list[Finding]:
+    """Drop findings in a fragment already reported for another scene including it."""
+    out = []
+    for f in result.findings:
+        if f.path != result.path:
+            key = (os.path.realpath(f.path), f.offset, f.code, f.message)
+            if key in seen:
+                continue
+            seen.add(key)
+        out.append(f)
+    return out
 
 
 def explain(code: str) -> str:

@@ -46,7 +46,7 @@ def delete_span_fix(ctx: Context, start: int, end: int, description: str) -> Fix
 def delete_element_edit(ctx: Context, elem: etree._Element) -> Fix | None:
     """A fix deleting ``elem`` entirely; None if it holds comments (suppressions would go)."""
     tag = ctx.tag(elem)
-    if tag is None:
+    if tag is None or not ctx.in_main(elem):
         return None
     if _directives_inside(ctx, tag.start, tag.end):
         return None
@@ -79,7 +79,13 @@ def legacy_rewrite_fix(ctx: Context, mat: Material) -> Fix | None:
     """
     elem = mat.elem
     tag = ctx.tag(elem)
-    if tag is None or mat.itu_type is None or mat.id is None or "$" in (elem.get("id") or ""):
+    if (
+        tag is None
+        or not ctx.in_main(elem)
+        or mat.itu_type is None
+        or mat.id is None
+        or "$" in (elem.get("id") or "")
+    ):
         return None
     data = ctx.data
     if _directives_inside(ctx, tag.start, tag.end):
@@ -142,6 +148,8 @@ def halve_thickness_fix(
     thickness applies) a new one is inserted as the first child, on its own line. None when
     the value is a ``$parameter`` or the bsdf has no child to line the new element up with.
     """
+    if not ctx.in_main(mat.elem):
+        return None  # never edit an included file: other scenes may include it
     half = f"{thickness / 2:.6g}".encode()
     label = f'halve the thickness of "{mat.id}" ({thickness:g} m -> {half.decode()} m)'
     if elem is not None:

@@ -46,7 +46,8 @@ class Summary:
         """One human line, e.g. ``Found 3 findings (2 errors, 1 warning) in 2 files.``"""
 
         def n(k: int, word: str) -> str:
-            return f"{k} {word}{'' if k == 1 else 's'}"
+            plural = "es" if word.endswith(("x", "s")) else "s"
+            return f"{k} {word}{'' if k == 1 else plural}"
 
         parts = []
         if self.fixed:

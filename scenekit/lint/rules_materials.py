@@ -64,7 +64,7 @@ def check(ctx: Context) -> None:
         if shape.type == "merge" or shape.type in ("shapegroup",):
             continue
         if shape.material is None and shape.material_elem is None:
-            label = f'"{shape.id}"' if shape.id else f'<shape type="{shape.type}">'
+            label = shape.label
             ctx.report(
                 "SK101",
                 shape.elem,
@@ -79,7 +79,7 @@ def check(ctx: Context) -> None:
             ctx.report(
                 "SK103",
                 shape.material_elem,
-                f'shape "{shape.id}" refers to {kind} "{rid}", which is not a bsdf',
+                f'shape {shape.label} refers to {kind} "{rid}", which is not a bsdf',
                 attr="id",
             )
         elif shape.material is not None and not shape.material.is_radio:
@@ -88,7 +88,9 @@ def check(ctx: Context) -> None:
             ctx.report(
                 "SK103",
                 shape.material_elem,
-                f'shape "{shape.id}" uses bsdf "{m.id}" of type "{m.type}", which is not a radio '
+                f"shape {shape.label} uses "
+                + (f'bsdf "{m.id}"' if m.id is not None else "a bsdf without an id")
+                + f' of type "{m.type}", which is not a radio '
                 f'material; use type="itu-radio-material" (or an id like "mat-itu_concrete")',
                 attr="id" if shape.material_elem.tag == "ref" else None,
             )

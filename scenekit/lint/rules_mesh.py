@@ -275,8 +275,12 @@ def inside(ctx: Context, path: Path, raw: str | None = None) -> bool:
 
     A relative ``raw`` path must stay inside lexically (no leading ``..`` after
     normalisation) and once symlinks are followed (a linked mesh or ``meshes/`` pointing
-    outside is refused, as ``convert`` refuses it).
+    outside is refused, as ``convert`` refuses it). Folders the user allowed
+    (``--allow-outside``, ``allow-outside`` in the config) count as inside.
     """
+    for allowed in ctx.settings.allow_outside:
+        if _really_inside(path, allowed):
+            return True
     if raw is not None and ctx.settings.root is None and not os.path.isabs(raw):
         norm = os.path.normpath(raw.replace("\\", "/"))
         if norm == ".." or norm.startswith("../"):
@@ -307,9 +311,12 @@ def _check_mesh_shape(ctx: Context, shape: Shape) -> MeshInfo | None:
         ctx.report(
             "SK402",
             fe,
-            f'mesh path "{raw}" leaves the scene folder; keep meshes inside it (e.g. meshes/)',
+            f'mesh path "{raw}" leaves the scene folder; keep meshes inside it (e.g. meshes/, '
+            "scenekit convert --copy-external does it), or allow that folder with --allow-outside",
             attr="value",
         )
+        if not os.path.isfile(full):  # checked, never read: the file is not the scene's to open
+            ctx.report("SK401", fe, f'mesh file "{raw}" not found', attr="value")
         return None
     try:
         st = os.stat(full)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 from scenekit.lint.context import PARAM_RE, Context, Material
 
@@ -26,12 +25,12 @@ def check(ctx: Context) -> None:
 
     for eid, elems in ctx.ids.items():
         if len(elems) > 1:
-            first = ctx.locator.position(ctx.span(elems[0], "id")[0])
+            first = ctx.where(elems[0])
             for dup in elems[1:]:
                 ctx.report(
                     "SK005",
                     dup,
-                    f'duplicate id "{eid}" (first defined at line {first.line})',
+                    f'duplicate id "{eid}" (first defined at {first})',
                     attr="id",
                 )
 
@@ -66,8 +65,6 @@ def check(ctx: Context) -> None:
                     + (f'; did you mean "{hint}"?' if hint else ""),
                     attr="id",
                 )
-        elif elem.tag == "include" and elem.getparent() is root:
-            _check_include(ctx, elem)
 
     _check_name_collisions(ctx)
 
@@ -77,31 +74,6 @@ def _closest(name: str, choices: list[str]) -> str | None:
 
     found = difflib.get_close_matches(name, choices, n=1, cutoff=0.6)
     return found[0] if found else None
-
-
-def _check_include(ctx: Context, elem: object) -> None:
-    from lxml import etree
-
-    assert isinstance(elem, etree._Element)
-    raw = ctx.value(elem, "filename")
-    if raw is None:
-        ctx.report("SK009", elem, "<include> has no filename attribute")
-        return
-    if ctx.unresolved(raw):
-        return
-    target = Path(raw)
-    if target.is_absolute() or not _inside(ctx, ctx.scene_dir / target):
-        ctx.report(
-            "SK009", elem, f'included file "{raw}" lies outside the scene folder', attr="filename"
-        )
-    elif not (ctx.scene_dir / target).is_file():
-        ctx.report("SK009", elem, f'included file "{raw}" not found', attr="filename")
-
-
-def _inside(ctx: Context, path: Path) -> bool:
-    from scenekit.lint.rules_mesh import inside
-
-    return inside(ctx, path)
 
 
 def _check_name_collisions(ctx: Context) -> None:

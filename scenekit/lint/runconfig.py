@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from scenekit.errors import ScenekitError
+from scenekit.errors import ConfigError, ScenekitError
 from scenekit.lint.config import LintConfig, find_config, load_config
 from scenekit.lint.context import Settings
 from scenekit.lint.engine import RunSettings, check_selectors, glob_to_regex, resolve_selection
@@ -27,6 +27,7 @@ class CliOverrides:
     rules: list[Path] = field(default_factory=list)
     check_mesh_data: bool | None = None
     unsafe_fixes: bool | None = None
+    allow_outside: list[Path] = field(default_factory=list)
 
 
 def _start(paths: Sequence[Path]) -> Path:
@@ -95,6 +96,9 @@ def run_from_config(
         else cfg.check_mesh_data,
         naming_rules=naming,
         itu_table=table,  # type: ignore[arg-type]
+        allow_outside=tuple(
+            _allowed_dir(p) for p in [*(base / d for d in cfg.allow_outside), *cli.allow_outside]
+        ),
     )
     run = RunSettings(
         settings=settings,
@@ -107,6 +111,16 @@ def run_from_config(
         unsafe_fixes=cli.unsafe_fixes if cli.unsafe_fixes is not None else cfg.unsafe_fixes,
     )
     return run, Severity(cli.fail_on or cfg.fail_on)
+
+
+def _allowed_dir(path: Path) -> Path:
+    """A folder named by allow-outside, resolved; it must exist (a typo would allow nothing)."""
+    if not path.is_dir():
+        raise ConfigError(
+            f"allow-outside: {path} is not a folder",
+            hint="name the folder that holds the shared meshes (e.g. ../meshes)",
+        )
+    return path.resolve()
 
 
 def _naming(files: list[Path], include_default: bool, table: object | None) -> object | None:

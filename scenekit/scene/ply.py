@@ -1,8 +1,10 @@
 """The one PLY parser: header with types, then numpy views of the body (lint and mesh I/O).
 
-It reads what the mesh rules need: vertex positions and face index lists. Binary files with
-triangle-only faces are read with one ``np.frombuffer`` each; anything else takes a slower
-path that still never loads more than the file.
+It reads what the mesh rules need: vertex positions and face index lists, from any element
+layout Mitsuba's reader takes (per-face properties of any type, before or after the index
+list; extra elements such as ``edge`` skipped). Binary files with triangle-only faces are read
+with one ``np.frombuffer`` each; anything else takes a slower path that still never loads more
+than the file.
 """
 
 from __future__ import annotations
@@ -143,55 +145,117 @@ def read_body(data: bytes, header: Header) -> MeshData:
                 if not all(k in names for k in ("x", "y", "z")):
                     raise PlyError("vertex element has no x, y, z")
                 vertices = np.stack([arr["x"], arr["y"], arr["z"]], axis=1).astype(np.float64)
-        elif el.name == "face" and len(el.props) == 1:
-            spec = el.props[0][1]
-            if isinstance(spec, str):  # pragma: no cover - excluded by the branch above
-                raise PlyError("face element has no list property")
-            _, ctype, itype = spec
-            cdt, idt = np.dtype(order + _TYPES[ctype]), np.dtype(order + _TYPES[itype])
-            rec = np.dtype([("n", cdt), ("i", idt, (3,))])
+        elif el.name == "vertex":
+            raise PlyError("vertex element has list properties; Mitsuba cannot read it either")
+        else:  # list properties (face indices, maybe per-face data in any order)
+            idx = _index_prop(el)
+            rec = _fixed_record(el, order)
             nbytes = rec.itemsize * el.count
             fixed = None
             if pos + nbytes <= len(data):
                 fixed = np.frombuffer(data, rec, el.count, pos)
-            if fixed is not None and bool((fixed["n"] == 3).all()):
-                tris = fixed["i"].astype(np.int64)
+            lists = [k for k, (_, t) in enumerate(el.props) if not isinstance(t, str)]
+            if fixed is not None and all(bool((fixed[f"n{k}"] == 3).all()) for k in lists):
+                if el.name == "face":
+                    tris = fixed[f"l{idx}"].astype(np.int64)
                 pos += nbytes
             else:
-                tris, sizes, pos = _walk_faces(data, pos, el.count, cdt, idt)
-        else:
-            raise PlyError(f"element {el.name!r} has a layout this reader does not handle")
+                found, found_sizes, pos = _walk_records(data, pos, el, order, idx)
+                if el.name == "face":
+                    tris, sizes = found, found_sizes
     if vertices is None:
         raise PlyError("no vertex element")
     return MeshData(vertices, tris if tris is not None else np.zeros((0, 3), np.int64), sizes)
 
 
-def _walk_faces(
-    data: bytes, pos: int, count: int, cdt: np.dtype[np.generic], idt: np.dtype[np.generic]
+def _index_prop(el: Element) -> int:
+    """Which list property holds the vertex indices (``vertex_indices``/``vertex_index``)."""
+    lists = [k for k, (_, t) in enumerate(el.props) if not isinstance(t, str)]
+    named = [k for k in lists if el.props[k][0] in ("vertex_indices", "vertex_index")]
+    return (named or lists)[0]
+
+
+def _fixed_record(el: Element, order: str) -> np.dtype[np.void]:
+    """The record layout when every list holds 3 items (the triangle fast path)."""
+    fields: list[tuple[str, str] | tuple[str, str, tuple[int]]] = []
+    for k, (_, t) in enumerate(el.props):
+        if isinstance(t, str):
+            fields.append((f"p{k}", order + _TYPES[t]))
+        else:
+            _, ctype, itype = t
+            fields.append((f"n{k}", order + _TYPES[ctype]))
+            fields.append((f"l{k}", order + _TYPES[itype], (3,)))
+    return np.dtype(fields)
+
+
+def _walk_records(
+    data: bytes, pos: int, el: Element, order: str, idx: int
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], int]:
-    csz, isz = cdt.itemsize, idt.itemsize
-    room = (len(data) - pos) // csz  # every face takes at least its count field
-    if count > room:
+    """Record by record (lists of any length, other properties skipped); returns the
+    triangles of list ``idx``, every record's list length, and the end offset."""
+    steps: list[tuple[int, np.dtype[np.generic] | None, np.dtype[np.generic] | None]] = []
+    least = 0
+    for _, t in el.props:
+        if isinstance(t, str):
+            size = np.dtype(_TYPES[t]).itemsize
+            steps.append((size, None, None))
+            least += size
+        else:
+            cdt, idt = np.dtype(order + _TYPES[t[1]]), np.dtype(order + _TYPES[t[2]])
+            steps.append((0, cdt, idt))
+            least += cdt.itemsize
+    room = (len(data) - pos) // max(least, 1)  # every record takes at least this much
+    if el.count > room:
         raise PlyError(
-            f"header declares {count} faces, but the file has room for at most {room}: "
-            "truncated or corrupt"
+            f"header declares {el.count} {el.name}{'s' if el.name == 'face' else ' records'}, "
+            f"but the file has room for at most {room}: truncated or corrupt"
         )
-    sizes = np.empty(count, np.int64)
+    sizes = np.empty(el.count, np.int64)
     tris: list[npt.NDArray[np.int64]] = []
-    for k in range(count):
-        if pos + csz > len(data):
-            raise PlyError("file is truncated in element 'face'")
-        n = int(np.frombuffer(data, cdt, 1, pos)[0])
-        pos += csz
-        if pos + n * isz > len(data):
-            raise PlyError("file is truncated in element 'face'")
-        idx = np.frombuffer(data, idt, n, pos).astype(np.int64)
-        pos += n * isz
-        sizes[k] = n
-        if n == 3:
-            tris.append(idx)
+    end = len(data)
+    for r in range(el.count):
+        for k, (size, count_t, item_t) in enumerate(steps):
+            if count_t is None or item_t is None:
+                pos += size
+                continue
+            cdt, idt = count_t, item_t
+            if pos + cdt.itemsize > end:
+                raise PlyError(f"file is truncated in element {el.name!r}")
+            n = int(np.frombuffer(data, cdt, 1, pos)[0])
+            pos += cdt.itemsize
+            if n < 0 or pos + n * idt.itemsize > end:
+                raise PlyError(f"file is truncated in element {el.name!r}")
+            if k == idx:
+                sizes[r] = n
+                if n == 3:
+                    tris.append(np.frombuffer(data, idt, 3, pos).astype(np.int64))
+            pos += n * idt.itemsize
+        if pos > end:
+            raise PlyError(f"file is truncated in element {el.name!r}")
     arr = np.stack(tris) if tris else np.zeros((0, 3), np.int64)
     return arr, sizes, pos
+
+
+def _ascii_list(tokens: list[bytes], el: Element, idx: int) -> list[int]:
+    """List property ``idx`` of one ASCII record (other properties, of any kind, skipped)."""
+    if not tokens:
+        raise PlyError("empty face line")
+    at = 0
+    try:
+        for k, (_, t) in enumerate(el.props):
+            if isinstance(t, str):
+                at += 1
+                continue
+            n = int(tokens[at])
+            items = tokens[at + 1 : at + 1 + n]
+            if len(items) < n:
+                raise PlyError("bad face line (a list is shorter than its count)")
+            if k == idx:
+                return [int(x) for x in items]
+            at += 1 + n
+    except (ValueError, IndexError):
+        raise PlyError("bad face line") from None
+    raise PlyError("face element has no list property")
 
 
 def _read_ascii(data: bytes, header: Header) -> MeshData:
@@ -214,16 +278,12 @@ def _read_ascii(data: bytes, header: Header) -> MeshData:
                 raise PlyError("bad vertex line") from None
             vertices = np.asarray(vals, np.float64).reshape(-1, 3)
         elif el.name == "face":
+            idx = _index_prop(el) if el.props else 0
             for r in rows:
-                try:
-                    nums = [int(x) for x in r.split()]
-                except ValueError:
-                    raise PlyError("bad face line") from None
-                if not nums:
-                    raise PlyError("empty face line")
-                sizes.append(nums[0])
-                if nums[0] == 3 and len(nums) >= 4:
-                    tris.append(nums[1:4])
+                face = _ascii_list(r.split(), el, idx)
+                sizes.append(len(face))
+                if len(face) == 3:
+                    tris.append(face)
     all3 = all(s == 3 for s in sizes)
     return MeshData(
         vertices,
