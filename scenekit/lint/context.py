@@ -130,6 +130,7 @@ class Context:
     has_includes: bool = False  # an <include> could not be resolved: ids may be missing
     enabled: frozenset[str] | None = None  # the codes this file reports (None: every rule)
     docs: list[Doc] = field(default_factory=list)
+    search_dirs: list[Path] = field(default_factory=list)  # <path> folders, searched first
     _doc_of: dict[etree._Element, Doc] = field(default_factory=dict)
     _included: dict[etree._Element, etree._Element] = field(default_factory=dict)
     _parent: dict[etree._Element, etree._Element] = field(default_factory=dict)
@@ -153,6 +154,15 @@ class Context:
         """Folder that relative mesh paths resolve against (the main file's, in fragments too:
         Mitsuba resolves them with the scene's file resolver)."""
         return self.path.parent
+
+    def resolve(self, rel: Path) -> Path:
+        """Where Mitsuba finds a relative resource: ``<path>`` folders, then the scene's."""
+        if rel.is_absolute():
+            return rel
+        for folder in self.search_dirs:
+            if (folder / rel).exists():
+                return folder / rel
+        return self.scene_dir / rel
 
     # -- assembly ---------------------------------------------------------------------
 

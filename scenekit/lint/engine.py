@@ -66,6 +66,12 @@ class FileResult:
     fixed: int = 0
     changed: bool = False
     included: list[Path] = field(default_factory=list)  # fragments linted as part of it
+    shared: list[Finding] = field(default_factory=list)  # in a fragment, reported before
+
+    @property
+    def verdict(self) -> list[Finding]:
+        """Everything that holds for this scene, shared fragments' findings included."""
+        return sorted([*self.findings, *self.shared], key=Finding.sort_key)
 
 
 # -- selection -------------------------------------------------------------------------
@@ -466,7 +472,7 @@ def lint_paths(
             continue
         result = lint_file(path, run, fix=fix)
         if result is not None and result.included:
-            result.findings = _first_time(result, seen)
+            result.findings, result.shared = _first_time(result, seen)
         if result is None and explicit:
             # named on purpose: passing it as "0 scenes checked" would let a CI job pointed
             # at the wrong file go green
@@ -537,17 +543,21 @@ def _included_by(path: Path) -> list[str]:
     return [os.path.realpath(p) for p in included_files(path, data)]
 
 
-def _first_time(result: FileResult, seen: set[tuple[str, int, str, str]]) -> list[Finding]:
-    """Drop findings in a fragment already reported for another scene including it."""
-    out = []
+def _first_time(
+    result: FileResult, seen: set[tuple[str, int, str, str]]
+) -> tuple[list[Finding], list[Finding]]:
+    """Split off findings in a fragment already reported for another scene including it
+    (so a fragment three scenes share is reported once)."""
+    out, shared = [], []
     for f in result.findings:
         if f.path != result.path:
             key = (os.path.realpath(f.path), f.offset, f.code, f.message)
             if key in seen:
+                shared.append(f)
                 continue
             seen.add(key)
         out.append(f)
-    return out
+    return out, shared
 
 
 def explain(code: str) -> str:

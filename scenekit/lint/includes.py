@@ -25,9 +25,45 @@ MAX_INCLUDE_DEPTH = 15
 
 
 def assemble(ctx: Context) -> None:
-    """Splice every resolvable include into ``ctx.elements`` (recursively, in order)."""
-    if not any(e.tag == "include" for e in ctx.elements):
+    """Splice every resolvable include into ``ctx.elements`` (recursively, in order), then
+    collect the ``<path>`` search folders."""
+    tags = {e.tag for e in ctx.elements}
+    if "include" in tags:
+        _splice(ctx)
+    if "path" in tags or "include" in tags:
+        for elem in ctx.elements:
+            if elem.tag == "path":
+                _search_path(ctx, elem)
+
+
+def _search_path(ctx: Context, elem: etree._Element) -> None:
+    """``<path value>``: Mitsuba adds a folder to its resolver, and stops loading when it is
+    not there (tried against the file's own folder, then the scene's)."""
+    from scenekit.lint.rules_mesh import inside
+
+    raw = ctx.value(elem)
+    if raw is None:
+        ctx.report("SK009", elem, "<path> has no value attribute")
         return
+    if ctx.unresolved(raw):
+        return
+    name = Path(raw.replace("\\", "/"))
+    here = ctx.doc(elem).path.parent
+    candidates = [name] if name.is_absolute() else [here / name, ctx.scene_dir / name]
+    folder = next((c for c in candidates if c.is_dir()), None)
+    if folder is None:
+        ctx.report(
+            "SK009",
+            elem,
+            f'<path> folder "{raw}" not found; Mitsuba stops loading the scene (remove the '
+            "<path>, or create the folder)",
+            attr="value",
+        )
+    elif inside(ctx, folder):
+        ctx.search_dirs.insert(0, Path(os.path.normpath(folder)))  # Mitsuba prepends it
+
+
+def _splice(ctx: Context) -> None:
     for child in ctx.root:  # filenames may use $parameters from the main file's defaults
         if child.tag == "default" and child.get("name") is not None:
             ctx.defaults.setdefault(child.get("name", ""), child.get("value", ""))

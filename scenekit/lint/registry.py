@@ -189,10 +189,13 @@ _RULES: list[Rule] = [
         "SK009",
         "unresolved-include",
         E,
-        'An <include filename="..."/> names a file that does not exist (or lies outside the '
-        "scene folder).",
-        "Mitsuba fails with 'included file not found'. scenekit lints only the file you give it; "
-        "included files are linted when you pass them too.",
+        'An <include filename="..."/> names a file that does not exist, lies outside the '
+        "scene folder, cannot be parsed or includes itself; or a <path> folder is missing.",
+        "Mitsuba fails with 'included file not found' (or '<path>: folder not found'). A scene "
+        "is linted as Mitsuba assembles it: each include resolved against the including file's "
+        "folder, then the scene's, and its findings reported in the fragment at their own line; "
+        "an unresolved include leaves ids unknown, so dangling-ref and unused-material stay "
+        "quiet for that scene.",
         '<include filename="parts/missing.xml"/>',
         '<include filename="parts/street.xml"/>  <!-- the file exists -->',
         "rejects",

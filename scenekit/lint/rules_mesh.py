@@ -306,7 +306,7 @@ def _check_mesh_shape(ctx: Context, shape: Shape) -> MeshInfo | None:
     if raw is None or ctx.unresolved(raw):
         return None
     rel = Path(raw)
-    full = rel if rel.is_absolute() else ctx.scene_dir / rel
+    full = ctx.resolve(rel)
     if rel.is_absolute() or not inside(ctx, full, raw):
         ctx.report(
             "SK402",
