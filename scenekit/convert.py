@@ -152,7 +152,7 @@ def xml_to_scene(
             preferred: str | None = shape.material.id
         elif default_material is not None:
             spec, preferred = default_material, None
-            what = f'non-radio bsdf "{shape.material.id}"' if shape.material else "no bsdf"
+            what = f"non-radio {shape.material.label}" if shape.material else "no bsdf"
             provenance = Provenance(
                 decided_by="default", detail=f"{what} in {xml.path.name}; --default-material"
             )
@@ -184,7 +184,7 @@ def xml_to_scene(
     if unassigned and not allow_unassigned:
         first = unassigned[0]
         what = (
-            f'non-radio bsdf "{first.material.id}" ({first.material.bsdf_type})'
+            f"non-radio {first.material.label} ({first.material.bsdf_type})"
             if first.material
             else "no bsdf"
         )
@@ -222,12 +222,15 @@ def convert_xml(
     overwrite: bool = False,
     table: ItuTable | None = None,
     progress: Callable[[int, int], None] | None = None,
+    copy_external: bool = True,
 ) -> ConvertReport:
     """Read ``src``, check it, and write the scene dir ``out`` (all or nothing).
 
-    ``progress(done, total)`` is called as objects are written.
+    ``progress(done, total)`` is called as objects are written. ``copy_external`` brings
+    meshes the user owns from outside the scene folder (a shared ``../meshes``) into ``out``;
+    off, such a path is an error (for scenes from untrusted sources).
     """
-    xml = read_mitsuba_xml(src, params)
+    xml = read_mitsuba_xml(src, params, copy_external=copy_external)
     scene, meshes, changes = xml_to_scene(xml, default_material)
     lines = {s.name: s.material.line for s in xml.shapes if s.material is not None}
     check_materials(scene, table or load_itu_table(), frequency_hz, Path(src), lines)

@@ -49,6 +49,15 @@ def convert(
     force: Annotated[
         bool, typer.Option("--force", help="Replace OUT if it is a scene dir.")
     ] = False,
+    copy_external: Annotated[
+        bool,
+        typer.Option(
+            "--copy-external/--no-copy-external",
+            help="Bring meshes outside the scene's folder (a shared ../meshes) into OUT, when "
+            "they are mesh files you own. Use --no-copy-external for scenes you did not write: "
+            "any path leaving the folder is then an error.",
+        ),
+    ] = True,
 ) -> None:
     """Normalise any Mitsuba XML scene into a scene dir.
 
@@ -64,6 +73,8 @@ def convert(
     `scenekit convert sionna:simple_street_canyon -o scenes/canyon`
 
     `scenekit convert blender_export.xml -o scenes/office --default-material concrete`
+
+    `scenekit convert downloaded/scene.xml -o scenes/x --no-copy-external`
     """
     from scenekit.convert import convert_xml
     from scenekit.materials.itu import load_itu_table
@@ -87,6 +98,7 @@ def convert(
                 overwrite=force,
                 table=table,
                 progress=update,
+                copy_external=copy_external,
             )
     except ScenekitError as exc:
         raise fail(exc) from None

@@ -11,7 +11,9 @@ naming the file and line.
 from __future__ import annotations
 
 import math
+import os
 import re
+import stat as stat_mod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -50,6 +52,11 @@ class XmlMaterial:
     line: int
     spec: RadioMaterialSpec | None  # None: not a radio material and no ITU naming
     notes: list[str] = field(default_factory=list)
+
+    @property
+    def label(self) -> str:
+        """How messages name it: ``bsdf "wood"``, or ``an unnamed twosided bsdf``."""
+        return f'bsdf "{self.id}"' if self.id else f"an unnamed {self.bsdf_type} bsdf"
 
 
 @dataclass
@@ -97,7 +104,7 @@ def legacy_itu_type(bsdf_id: str) -> str | None:
 
 
 class _Reader:
-    def __init__(self, path: Path, params: Mapping[str, str]) -> None:
+    def __init__(self, path: Path, params: Mapping[str, str], copy_external: bool) -> None:
         self.path = path
         self.folder = path.parent.resolve()
         self.cli_params = dict(params)
@@ -106,6 +113,10 @@ class _Reader:
         self.shapes: list[XmlShape] = []
         self.changes: list[str] = []
         self.file = path
+        self.copy_external = copy_external
+        self.external: list[str] = []  # mesh paths outside the folder, read with consent
+        self.other_ids: dict[str, str] = {}  # id -> tag of emitters, textures, ...
+        self.pending: list[tuple[XmlShape, str, etree._Element, Path]] = []  # forward <ref>s
 
     # -- helpers ------------------------------------------------------------------------
     def err(
@@ -170,22 +181,45 @@ class _Reader:
         return out
 
     def inside(self, ref: str, elem: etree._Element, what: str) -> Path:
-        """Resolve ``ref`` against the scene folder; refuse anything that escapes it."""
-        candidate = Path(ref)
-        full = (candidate if candidate.is_absolute() else self.folder / candidate).resolve()
-        if not full.is_relative_to(self.folder):
-            raise self.err(
-                UnsafeSceneError,
-                f'{what} path "{ref}" escapes the scene folder {self.folder}',
-                elem,
-                hint="keep meshes and includes inside the scene's folder",
+        """Resolve ``ref`` against the scene folder; refuse anything that escapes it.
+
+        With ``copy_external`` a *mesh* outside the folder is accepted when it is a regular
+        file of a mesh type owned by the user running scenekit (their own shared
+        ``meshes/``); ``convert`` then writes it into the new scene dir. Includes never leave.
+        """
+        candidate = Path(ref.replace("\\", "/"))
+        if candidate.is_absolute():
+            full = candidate.resolve()
+        elif what == "include":  # Mitsuba: the including file's folder, then the scene's
+            local = (self.file.parent / candidate).resolve()
+            full = local if local.is_file() else (self.folder / candidate).resolve()
+        else:
+            full = (self.folder / candidate).resolve()
+        if full.is_relative_to(self.folder):
+            return full
+        if what == "mesh" and self.copy_external and _own_mesh_file(full):
+            self.external.append(ref)
+            return full
+        hint = "keep meshes and includes inside the scene's folder"
+        if what == "mesh":
+            hint = (
+                "copy the mesh into the scene folder, or convert with --copy-external "
+                "(meshes you own are then written into the new scene dir)"
             )
-        return full
+        raise self.err(
+            UnsafeSceneError,
+            f'{what} path "{ref}" escapes the scene folder {self.folder}',
+            elem,
+            hint=hint,
+        )
 
     # -- materials ----------------------------------------------------------------------
-    def material(self, elem: etree._Element) -> XmlMaterial:
+    def material(self, elem: etree._Element, nested: bool = False) -> XmlMaterial:
         bsdf_type = self.req(elem, "type")
         bsdf_id = self.attr(elem, "id") or self.attr(elem, "name")
+        if not bsdf_id and nested and bsdf_type not in RADIO_BSDFS:
+            # a shape's own visual bsdf: not a radio material, so --default-material covers it
+            return XmlMaterial("", bsdf_type, elem.sourceline or 0, None)
         if not bsdf_id:
             raise self.err(
                 SceneFormatError,
@@ -367,21 +401,30 @@ class _Reader:
                 continue
             if child.tag == "transform" and self.attr(child, "name") in ("to_world", "toWorld"):
                 shape.to_world = self.transform(child)
-            elif child.tag == "bsdf":
-                mat = self.material(child)
-                self.materials.setdefault(mat.id, mat)
+            elif child.tag == "bsdf" and shape.material is None:
+                mat = self.material(child, nested=True)
+                if mat.id:
+                    self.materials.setdefault(mat.id, mat)
                 shape.material = mat
             elif child.tag == "ref":
-                ref_id = self.req(child, "id")
-                if ref_id not in self.materials:
-                    raise self.err(
-                        SceneFormatError,
-                        f'shape "{name}" refers to undefined bsdf "{ref_id}"',
-                        child,
-                        hint="define the <bsdf> before the shape that uses it",
-                    )
-                shape.material = self.materials[ref_id]
+                # resolved after the whole scene is read: Mitsuba allows forward references,
+                # and a <ref> may name an emitter or texture rather than the bsdf
+                self.pending.append((shape, self.req(child, "id"), child, self.file))
         return shape
+
+    def resolve_refs(self) -> None:
+        """Give each shape the bsdf its first bsdf ``<ref>`` names (any order in the file)."""
+        for shape, ref_id, elem, file in self.pending:
+            if ref_id in self.materials:
+                if shape.material is None:
+                    shape.material = self.materials[ref_id]
+            elif ref_id not in self.other_ids:
+                raise SceneFormatError(
+                    f'shape "{shape.name}" refers to undefined id "{ref_id}"',
+                    path=file,
+                    line=elem.sourceline,
+                    hint="define a <bsdf> (or <emitter>) with that id, or fix the <ref>",
+                )
 
     # -- document -----------------------------------------------------------------------
     def children(self, root: etree._Element, depth: int) -> None:
@@ -398,6 +441,8 @@ class _Reader:
                 self.materials[mat.id] = mat
             elif elem.tag == "shape":
                 self.shapes.append(self.shape(elem, len(self.shapes)))
+            elif elem.get("id") is not None:
+                self.other_ids[self.attr(elem, "id") or ""] = str(elem.tag)
             elif elem.tag == "include":
                 if depth >= MAX_INCLUDE_DEPTH:
                     raise self.err(UnsafeSceneError, "includes nested too deep", elem)
@@ -423,6 +468,14 @@ class _Reader:
                 hint='Mitsuba needs it: <scene version="2.1.0">',
             )
         self.children(root, 0)
+        self.resolve_refs()
+        if self.external:
+            shown = ", ".join(f'"{r}"' for r in self.external[:3])
+            more = ", ..." if len(self.external) > 3 else ""
+            self.changes.append(
+                f"{len(self.external)} mesh file(s) outside the scene folder copied in "
+                f"({shown}{more})"
+            )
         seen: dict[str, XmlShape] = {}
         for shape in self.shapes:
             if shape.name in seen:
@@ -444,6 +497,25 @@ class _Reader:
         )
 
 
-def read_mitsuba_xml(path: Path | str, params: Mapping[str, str] | None = None) -> XmlScene:
-    """Parse a Mitsuba 3 scene file; ``params`` override its ``<default>`` values."""
-    return _Reader(Path(path), params or {}).read()
+def read_mitsuba_xml(
+    path: Path | str, params: Mapping[str, str] | None = None, *, copy_external: bool = False
+) -> XmlScene:
+    """Parse a Mitsuba 3 scene file; ``params`` override its ``<default>`` values.
+
+    ``copy_external`` accepts meshes outside the scene folder that the user owns (see
+    ``_Reader.inside``); off, any path leaving the folder is an :class:`UnsafeSceneError`.
+    """
+    return _Reader(Path(path), params or {}, copy_external).read()
+
+
+def _own_mesh_file(path: Path) -> bool:
+    """A regular mesh file owned by the user running scenekit."""
+    try:
+        st = path.stat()
+    except OSError:
+        return False
+    return (
+        stat_mod.S_ISREG(st.st_mode)
+        and path.suffix.lower() in MESH_SUFFIXES
+        and st.st_uid == os.getuid()
+    )
