@@ -55,6 +55,25 @@ def test_fixtures_agree_with_sionna(rt: ModuleType, tmp_path: Path) -> None:
     assert not disagreements, "\n".join(disagreements)
 
 
+def test_fix_never_breaks_a_fixture_sionna_loads(rt: ModuleType, tmp_path: Path) -> None:
+    """``--fix --unsafe-fixes`` on every rule fixture: what loaded before still loads."""
+    broken, fixed = [], 0
+    for fixture in RULE_FIXTURES:
+        path, result, cli = lint_fixture(fixture, tmp_path / fixture.stem)
+        if any(RULES[f.code].sionna == "crashes" for f in result.findings):
+            continue
+        ok_before, _ = _loads(rt, path, [])
+        cli.unsafe_fixes = True
+        after = lint_file(path, run_settings(cli), fix=True)
+        assert after is not None
+        fixed += after.fixed
+        ok_after, why = _loads(rt, path, [])
+        if ok_before and not ok_after:
+            broken.append(f"{fixture.stem}: loaded before --fix, now {why}")
+    assert fixed >= 5, "the fixtures exercise the fixes"
+    assert not broken, "\n".join(broken)
+
+
 def test_non_utf8_fails_in_sionna_too(rt: ModuleType, tmp_path: Path) -> None:
     src = (Path(__file__).parent / "fixtures" / "rules" / "SK001_pass.xml").read_text()
     path, _, _ = lint_fixture(
