@@ -157,6 +157,11 @@ BAD_CASES = {
         "malformed XML",
     ),
     "doctype": (None, "DOCTYPE"),
+    "xinclude": (
+        '<xi:include xmlns:xi="http://www.w3.org/2001/XInclude" href="file:///etc/passwd" '
+        'parse="text"/>',
+        "<xi:include> is not a Mitsuba element",
+    ),
     "escape": (
         '<bsdf type="itu-radio-material" id="c"><string name="type" value="concrete"/></bsdf>'
         '<shape type="ply" id="a">\n<string name="filename" value="../../etc/passwd.ply"/>'

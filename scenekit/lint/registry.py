@@ -200,6 +200,30 @@ _RULES: list[Rule] = [
         '<include filename="parts/street.xml"/>  <!-- the file exists -->',
         "rejects",
     ),
+    Rule(
+        "SK010",
+        "unknown-element",
+        E,
+        "An element Mitsuba 3 does not know (<srgb>, <blackbody>, <xi:include>, a typo).",
+        "Mitsuba refuses the whole scene: 'encountered an unsupported XML element'. Sionna "
+        "passes the XML through unchanged, so it refuses it too. An <xi:include> in particular "
+        "is never expanded by Mitsuba, lint or convert: nothing it points to is read.",
+        '<bsdf type="diffuse" id="paint">\n  <srgb name="reflectance" value="0.5"/>\n</bsdf>',
+        '<bsdf type="diffuse" id="paint">\n  <rgb name="reflectance" value="0.5"/>\n</bsdf>',
+        "rejects",
+    ),
+    Rule(
+        "SK011",
+        "unexpected-attribute",
+        E,
+        "An attribute Mitsuba does not accept on that element (or a namespace declaration).",
+        "Mitsuba checks every element's attributes and refuses the scene: 'unexpected "
+        "attribute ... in element ...'. Objects take type, id and name; properties name and "
+        "value; transform steps their coordinates.",
+        '<float name="thickness" value="0.2" unit="m"/>',
+        '<float name="thickness" value="0.2"/>',
+        "rejects",
+    ),
     # ---------------------------------------------------------------- SK1 materials
     Rule(
         "SK101",

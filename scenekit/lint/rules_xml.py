@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import re
 
+from lxml import etree
+
 from scenekit.lint.context import PARAM_RE, Context, Material
+from scenekit.scene.mitsuba_xml import MITSUBA_ATTRIBUTES as ATTRIBUTES
 
 _VERSION = re.compile(r"^\s*\d+\.\d+\.\d+\s*$")
 
@@ -35,7 +38,10 @@ def check(ctx: Context) -> None:
                 )
 
     known_bsdfs: list[str] | None = None  # for did-you-mean; built once, not per bad <ref>
+    check_attrs = ctx.wants("SK010") or ctx.wants("SK011")
     for elem in ctx.elements:
+        if check_attrs:
+            _check_element(ctx, elem)
         attrib = elem.attrib
         if not attrib:
             continue
@@ -67,6 +73,42 @@ def check(ctx: Context) -> None:
                 )
 
     _check_name_collisions(ctx)
+
+
+def _check_element(ctx: Context, elem: etree._Element) -> None:
+    """SK010 for elements Mitsuba does not know, SK011 for attributes it does not take."""
+    tag = elem.tag
+    allowed = ATTRIBUTES.get(tag) if isinstance(tag, str) else None
+    if allowed is None:
+        qname = etree.QName(elem)
+        shown = f"{elem.prefix}:{qname.localname}" if elem.prefix else qname.localname
+        hint = _closest(qname.localname, sorted(ATTRIBUTES))
+        extra = (
+            "; XInclude is not expanded: remove it (use <include filename=...>)"
+            if qname.namespace == "http://www.w3.org/2001/XInclude"
+            else (f"; did you mean <{hint}>?" if hint else "")
+        )
+        ctx.report(
+            "SK010", elem, f"<{shown}> is not a Mitsuba element; Mitsuba refuses the scene{extra}"
+        )
+        return
+    parent = elem.getparent()
+    declared = set(elem.nsmap.items()) - set(parent.nsmap.items() if parent is not None else ())
+    for prefix, _ in sorted(declared, key=lambda kv: kv[0] or ""):
+        name = f"xmlns:{prefix}" if prefix else "xmlns"
+        ctx.report(
+            "SK011", elem, f"<{tag}> declares {name}; Mitsuba refuses namespace declarations"
+        )
+    for key in elem.attrib:
+        name = str(key)
+        if name not in allowed:
+            ctx.report(
+                "SK011",
+                elem,
+                f'<{tag}> has attribute "{name}", which Mitsuba does not accept there '
+                f"(allowed: {', '.join(sorted(allowed))})",
+                attr=name if name.isidentifier() else None,
+            )
 
 
 def _closest(name: str, choices: list[str]) -> str | None:

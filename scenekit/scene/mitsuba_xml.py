@@ -42,6 +42,46 @@ _PARAM = re.compile(r"\$([A-Za-z_][A-Za-z0-9_]*)")
 
 Matrix = npt.NDArray[np.float64]
 
+_OBJECT = frozenset({"type", "id", "name"})
+_PROPERTY = frozenset({"name", "value"})
+_STEP = frozenset({"value", "x", "y", "z"})
+MITSUBA_ATTRIBUTES: dict[str, frozenset[str]] = {
+    # what Mitsuba 3.9's parser accepts on each element (probed one attribute at a time)
+    "scene": _OBJECT | {"version"},
+    **{
+        t: _OBJECT
+        for t in (
+            "shape",
+            "bsdf",
+            "texture",
+            "emitter",
+            "sensor",
+            "film",
+            "rfilter",
+            "sampler",
+            "integrator",
+            "medium",
+            "volume",
+            "phase",
+        )
+    },
+    **{t: _PROPERTY for t in ("float", "integer", "boolean", "string", "rgb", "default")},
+    "spectrum": _PROPERTY | {"filename"},
+    "point": _PROPERTY | {"x", "y", "z"},
+    "vector": _PROPERTY | {"x", "y", "z"},
+    "transform": frozenset({"name"}),
+    "translate": _STEP,
+    "scale": _STEP,
+    "rotate": _STEP | {"angle"},
+    "matrix": frozenset({"value"}),
+    "lookat": frozenset({"origin", "target", "up"}),
+    "ref": frozenset({"id", "name"}),
+    "include": frozenset({"filename"}),
+    "path": frozenset({"value"}),
+    "alias": frozenset({"id", "as"}),
+}
+"""Every element Mitsuba 3 knows, and the attributes it accepts there (others: refused)."""
+
 
 @dataclass
 class XmlMaterial:
@@ -450,13 +490,29 @@ class _Reader:
                 outer = self.file
                 self.file = target
                 inc_root = parse_xml_file(target).getroot()
+                self.known_elements(inc_root)
                 self.children(inc_root, depth + 1)
                 self.file = outer
             # integrators, sensors, emitters, ... are ignored: Sionna does not use them
 
+    def known_elements(self, root: etree._Element) -> None:
+        """Mitsuba refuses elements it does not know; so do we (an <xi:include> is never
+        expanded, so nothing it names is read)."""
+        for elem in root.iter(etree.Element):
+            if not isinstance(elem.tag, str) or elem.tag not in MITSUBA_ATTRIBUTES:
+                qname = etree.QName(elem)
+                shown = f"{elem.prefix}:{qname.localname}" if elem.prefix else qname.localname
+                raise self.err(
+                    SceneFormatError,
+                    f"<{shown}> is not a Mitsuba element (Mitsuba and Sionna refuse the scene)",
+                    elem,
+                    hint="remove it; `scenekit lint` (SK010) lists every such element",
+                )
+
     def read(self) -> XmlScene:
         tree = parse_xml_file(self.path)
         root = tree.getroot()
+        self.known_elements(root)
         if root.tag != "scene":
             raise self.err(SceneFormatError, f"root element is <{root.tag}>, not <scene>", root)
         version = root.get("version")
