@@ -162,6 +162,7 @@ def reconstruct(
         f"wrote {escape(str(out))}: {rep['objects']} objects, {rep['triangles']} triangles, "
         f"{rep['points_in']} points in {rep['total_s']:.1f} s"
     )
+    console.print(f"  path: {escape(str(rep['path']))}")
     ev = rep.get("evaluation", {})
     if "trajectory" in ev:
         console.print(

@@ -55,11 +55,29 @@ def import_cmd(
         str | None, typer.Option("--cloud-topic", help="ROS: PointCloud2 topic (auto if one).")
     ] = None,
     odom_topic: Annotated[
-        str | None, typer.Option("--odom-topic", help="ROS: Odometry topic (auto if one).")
+        str | None,
+        typer.Option(
+            "--odom-topic",
+            help="ROS: Odometry topic (auto if one; none: ignore odometry, registration alone).",
+        ),
     ] = None,
     imu_topic: Annotated[
         str | None, typer.Option("--imu-topic", help="ROS: Imu topic (auto if one).")
     ] = None,
+    crs: Annotated[
+        str | None,
+        typer.Option(
+            "--crs",
+            help="LAS/LAZ: reproject every file into this projected CRS in metres (EPSG:xxxx).",
+        ),
+    ] = None,
+    capture: Annotated[
+        str,
+        typer.Option(
+            "--capture",
+            help="LAS/LAZ: auto, registered_cloud, airborne or terrestrial_scanner.",
+        ),
+    ] = "auto",
     as_json: Annotated[
         bool, typer.Option("--json", help="Print the import report as JSON.")
     ] = False,
@@ -67,10 +85,12 @@ def import_cmd(
 ) -> None:
     """Turn real-world recordings into a scan bundle for `scenekit reconstruct` / `scenekit run`.
 
-    ROS 1 and ROS 2 bags: PointCloud2 scans, nav_msgs/Odometry, sensor_msgs/Imu (topics
-    found by type when there is one of each). E57 scans keep their registration pose as the
-    odometry; LAS/LAZ clouds are already registered (one scan per file, identity pose); KITTI
-    sequences read velodyne/*.bin with poses.txt (+ calib.txt, times.txt).
+    ROS 1 and ROS 2 bags: PointCloud2 scans, nav_msgs/Odometry (optional: without it the
+    scans are aligned by registration alone), sensor_msgs/Imu (topics found by type when
+    there is one of each). E57 scans keep their registration pose (capture
+    terrestrial_scanner); LAS/LAZ clouds are already registered (one scan per file, units and
+    CRS from the file, feet converted; files in different CRSs need --crs); KITTI sequences
+    read velodyne/*.bin with poses.txt (+ calib.txt, times.txt).
 
     Example: `scenekit scan import run_2026-11-02/ -o bundles/lab && scenekit run bundles/lab -c pipeline.toml -o out/lab`
     """
@@ -82,6 +102,8 @@ def import_cmd(
         kind = fmt if fmt != "auto" else detect_format(src[0])
         if kind != "las" and len(src) != 1:
             raise ConfigError(f"--format {kind} takes one input, got {len(src)}")
+        if kind != "las" and (crs is not None or capture != "auto"):
+            raise ConfigError(f"--crs and --capture are for LAS/LAZ input, not {kind}")
         if kind == "rosbag":
             from scenekit.scan.importers.rosbag import import_rosbag
 
@@ -102,7 +124,19 @@ def import_cmd(
         elif kind == "las":
             from scenekit.scan.importers.las import import_las
 
-            report = import_las(src, out, overwrite=force, max_points=max_points)
+            if capture not in ("auto", "registered_cloud", "airborne", "terrestrial_scanner"):
+                raise ConfigError(
+                    f"unknown --capture {capture!r}",
+                    hint="use auto, registered_cloud, airborne or terrestrial_scanner",
+                )
+            report = import_las(
+                src,
+                out,
+                overwrite=force,
+                max_points=max_points,
+                crs=crs,
+                capture=capture,  # type: ignore[arg-type]
+            )
         elif kind == "kitti":
             from scenekit.scan.importers.kitti import import_kitti
 

@@ -2,7 +2,10 @@
 
 The global frame is the odometry frame levelled by gravity: the first pose takes its
 position and yaw from odometry and its roll/pitch from the accelerometer averaged while the
-robot stands still before the first scan.
+robot stands still before the first scan. A bundle without odometry (and without IMU) is
+aligned by registration alone: the prediction is constant velocity (the last registered
+motion, scaled to the time step). Pre-registered captures (``Bundle.registered``: E57, LAS)
+are not filtered at all: :func:`registered_alignment` takes their poses as they are.
 """
 
 from __future__ import annotations
@@ -23,7 +26,15 @@ from scenekit.scan.geometry import F64, transform_points
 from scenekit.scan.register import make_cloud, register
 from scenekit.scan.ukf import PoseUKF, UkfNoise
 
-__all__ = ["Alignment", "GlobalCloud", "align_bundle", "interpolate_pose", "map_points"]
+__all__ = [
+    "Alignment",
+    "GlobalCloud",
+    "align_bundle",
+    "interpolate_pose",
+    "map_points",
+    "range_gate",
+    "registered_alignment",
+]
 
 
 @dataclass
@@ -211,16 +222,77 @@ def deskew(
     return result
 
 
+def range_gate(capture: str, cfg: AlignConfig) -> tuple[float, float]:
+    """(min, max) range [m] from the sensor that a capture kind keeps.
+
+    ``spinning_lidar``: ``align.min_range_m``..``align.max_range_m``; ``terrestrial_scanner``:
+    0..``align.terrestrial_max_range_m``; ``registered_cloud`` / ``airborne``: no gate (their
+    points are in world coordinates, not around a sensor).
+    """
+    if capture == "terrestrial_scanner":
+        return 0.0, cfg.terrestrial_max_range_m
+    if capture in ("registered_cloud", "airborne"):
+        return 0.0, float("inf")
+    return cfg.min_range_m, cfg.max_range_m
+
+
+def _in_gate(r: npt.NDArray[Any], capture: str, gate: tuple[float, float]) -> npt.NDArray[np.bool_]:
+    """Points a gate keeps: spinning LiDARs drop returns at the sensor (r = 0: no return)."""
+    lo, hi = gate
+    keep: npt.NDArray[np.bool_] = (
+        (r > lo) & (r < hi) if capture == "spinning_lidar" else (r >= lo) & (r <= hi)
+    )
+    return keep
+
+
+def _gate_error(bundle: Bundle, k: int, scan: Scan, kept: int, cfg: AlignConfig) -> BundleError:
+    """The error for a scan the range gate (nearly) empties: the setting and the likely cause."""
+    lo, hi = range_gate(bundle.capture, cfg)
+    r = np.linalg.norm(scan.points.astype(np.float64), axis=1)
+    near, far = float(r.min(initial=np.inf)), float(r.max(initial=0.0))
+    if len(r) < 10:
+        return BundleError(
+            f"scan {bundle.scans[k].index} has only {len(r)} points; reconstruct needs at "
+            "least 10 a scan",
+            path=bundle.root / bundle.scans[k].file,
+            hint="drop the scan from scans.csv or merge it with its neighbours",
+        )
+    if near >= hi:
+        cause = (
+            f"every return is beyond it (nearest {near:.1f} m): the points look like world "
+            "coordinates of a registered cloud, not a sweep around the sensor; import LAS/E57 "
+            "with `scenekit scan import` (it records capture), set capture = "
+            '"registered_cloud" in bundle.toml, or raise align.max_range_m'
+        )
+    elif far <= lo:
+        cause = (
+            f"every return is closer (farthest {far:.2f} m): are the units millimetres? "
+            "lower align.min_range_m"
+        )
+    else:
+        cause = "widen align.min_range_m/align.max_range_m or drop the scan"
+    return BundleError(
+        f"scan {bundle.scans[k].index} has {kept} of {len(r)} points within the range gate "
+        f"align.min_range_m..align.max_range_m = {lo:g}..{hi:g} m ({bundle.capture}); {cause}",
+        path=bundle.root / bundle.scans[k].file,
+    )
+
+
 def _crop(
     scan: Scan,
     cfg: AlignConfig,
     t0: float = 0.0,
     motion: OdometryInterpolator | None = None,
     t_bs: F64 | None = None,
+    gate: tuple[float, float] | None = None,
+    capture: str = "spinning_lidar",
 ) -> npt.NDArray[np.float32]:
     """In-range points [m] of a scan, de-skewed when it has per-point times and ``cfg.deskew``."""
     r = np.linalg.norm(scan.points, axis=1)
-    sel = (r > cfg.min_range_m) & (r < cfg.max_range_m)
+    if gate is None:
+        sel = (r > cfg.min_range_m) & (r < cfg.max_range_m)
+    else:
+        sel = _in_gate(r, capture, gate)
     pts: npt.NDArray[np.float32] = scan.points[sel]
     if cfg.deskew and scan.time is not None and motion is not None and t_bs is not None:
         pts = deskew(pts, scan.time[sel], t0, motion, t_bs)
@@ -263,10 +335,20 @@ def align_bundle(
     times = np.array([s.timestamp for s in bundle.scans])
     mode = cfg.prediction
     if mode == "auto":
-        mode = "imu_odometry" if bundle.imu is not None else "odometry"
-    if mode != "odometry" and bundle.imu is None:
+        if bundle.has_odometry:
+            mode = "imu_odometry" if bundle.imu is not None else "odometry"
+        else:
+            mode = "imu" if bundle.imu is not None else "constant_velocity"
+    if mode in ("imu", "imu_odometry") and bundle.imu is None:
         raise BundleError(f"prediction = {mode!r} but the bundle has no imu.csv", path=bundle.root)
-    use_imu = mode != "odometry"
+    if mode in ("odometry", "imu_odometry") and not bundle.has_odometry:
+        raise BundleError(
+            f"prediction = {mode!r} but the bundle has no odometry.csv",
+            path=bundle.root,
+            hint='use align.prediction = "auto" (registration alone, constant velocity)',
+        )
+    use_imu = mode in ("imu", "imu_odometry")
+    constant_velocity = mode == "constant_velocity"
     t_bs = bundle.lidar_to_base.matrix()
     t_sb = np.linalg.inv(t_bs)
     r_bi = bundle.imu_to_base.matrix()[:3, :3]
@@ -275,9 +357,10 @@ def align_bundle(
     ukf = PoseUKF(p=p0.copy(), v=np.zeros(3), r=r0, bg=bg0.copy(), noise=UkfNoise())
     sig_rot = np.radians(cfg.meas_sigma_rot_deg)
     poses = np.zeros((n, 4, 4))
-    out = Alignment(
-        t=times, poses=poses, lidar_to_base=t_bs, prediction="imu" if use_imu else "odometry"
-    )
+    label: str = "imu" if use_imu else mode
+    if not bundle.has_odometry:
+        label += " (no odometry: LiDAR registration alone)"
+    out = Alignment(t=times, poses=poses, lidar_to_base=t_bs, prediction=label)
     local_map = _LocalMap(cfg)
     motion = OdometryInterpolator(bundle.odometry)
     prev_odo = interpolate_pose(bundle.odometry, times[0])
@@ -286,15 +369,15 @@ def align_bundle(
         scan = scans[k] if scans is not None else bundle.scan(k)
         pts = _crop(scan, cfg, float(times[k]), motion, t_bs)
         if len(pts) < 10:
-            raise BundleError(
-                f"scan {bundle.scans[k].index} has {len(pts)} points within range",
-                path=bundle.root / bundle.scans[k].file,
-            )
+            raise _gate_error(bundle, k, scan, len(pts), cfg)
         prepared = _prepare(pts, cfg.scan_voxel_m)
         if k > 0:
-            odo = interpolate_pose(bundle.odometry, times[k])
-            delta = np.linalg.inv(prev_odo) @ odo
-            prev_odo = odo
+            if constant_velocity:
+                delta = _constant_velocity(poses, times, k)
+            else:
+                odo = interpolate_pose(bundle.odometry, times[k])
+                delta = np.linalg.inv(prev_odo) @ odo
+                prev_odo = odo
             if use_imu and bundle.imu is not None:
                 imu = bundle.imu
                 lo, hi = times[k - 1], times[k]
@@ -344,6 +427,34 @@ def align_bundle(
     return out
 
 
+def _constant_velocity(poses: F64, times: F64, k: int) -> F64:
+    """Base motion predicted for scan ``k``: the motion from scan k-2 to k-1, scaled to the step."""
+    if k < 2:
+        return np.eye(4)
+    last = np.linalg.inv(poses[k - 2]) @ poses[k - 1]
+    dt_prev = float(times[k - 1] - times[k - 2])
+    scale = float(times[k] - times[k - 1]) / dt_prev if dt_prev > 0 else 1.0
+    out = np.eye(4)
+    out[:3, :3] = Rotation.from_rotvec(
+        Rotation.from_matrix(last[:3, :3]).as_rotvec() * scale
+    ).as_matrix()
+    out[:3, 3] = last[:3, 3] * scale
+    return out
+
+
+def registered_alignment(bundle: Bundle) -> Alignment:
+    """Poses of a pre-registered capture as they are (odometry at the scan times, no filter)."""
+    times = np.array([s.timestamp for s in bundle.scans])
+    poses = np.stack([interpolate_pose(bundle.odometry, float(t)) for t in times])
+    return Alignment(
+        t=times,
+        poses=poses,
+        lidar_to_base=bundle.lidar_to_base.matrix(),
+        updated=[True] * max(len(times) - 1, 0),
+        prediction=f"none: {bundle.capture} poses taken as registered",
+    )
+
+
 @dataclass
 class GlobalCloud:
     """Every point in the world frame, with the sensor origin and scan of each."""
@@ -365,11 +476,14 @@ def map_points(
     ids: list[npt.NDArray[np.int32]] = []
     inten: list[npt.NDArray[np.float32]] = []
     have_i = True
+    gate = range_gate(bundle.capture, cfg)
     for k in range(len(bundle.scans)):
         scan = scans[k] if scans is not None else bundle.scan(k)
         r = np.linalg.norm(scan.points, axis=1)
-        sel = (r > cfg.min_range_m) & (r < cfg.max_range_m)
-        local = _crop(scan, cfg, float(alignment.t[k]), motion, t_bs)
+        sel = _in_gate(r, bundle.capture, gate)
+        if int(sel.sum()) < 10 and bundle.registered:
+            raise _gate_error(bundle, k, scan, int(sel.sum()), cfg)
+        local = _crop(scan, cfg, float(alignment.t[k]), motion, t_bs, gate, bundle.capture)
         pts.append(transform_points(sensor[k], local))
         ids.append(np.full(int(sel.sum()), k, dtype=np.int32))
         if scan.intensity is None:

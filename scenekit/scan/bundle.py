@@ -2,12 +2,20 @@
 
 A bundle is a folder (see ``docs/bundle-format.md``)::
 
-    bundle.toml          format name + version, units, sensor -> base extrinsics
+    bundle.toml          format name + version, units, capture kind, sensor -> base extrinsics
     scans.csv            index,timestamp,file            (timestamp [s])
     scans/000000.npz     one cloud per scan in the SENSOR frame (NPZ, PLY or PCD)
-    odometry.csv         timestamp,x,y,z,qx,qy,qz,qw      (drifting base pose [s], [m])
+    odometry.csv         timestamp,x,y,z,qx,qy,qz,qw      (drifting base pose [s], [m]; optional:
+                         without it the scans are aligned by registration alone)
     imu.csv              timestamp,wx,wy,wz,ax,ay,az      (optional; [rad/s], [m/s^2])
     ground_truth/        optional: poses.csv, mesh.ply, scene/ (a named scene dir)
+
+``capture`` in ``bundle.toml`` says what recorded the scans (:data:`CAPTURE_KINDS`):
+``spinning_lidar`` (the default, also for bundles written before the key existed): sweeps in
+the sensor frame with a drifting odometry; ``terrestrial_scanner``: static scans (E57) whose
+odometry poses are the registration; ``registered_cloud``: clouds already in one world frame
+(LAS/LAZ); ``airborne``: an aerial survey tile (LAS/LAZ). Every kind but ``spinning_lidar``
+is pre-registered: ``reconstruct`` takes its poses as they are.
 
 Every reader error is a :class:`BundleError` naming the file (and line / scan).
 """
@@ -33,6 +41,8 @@ __all__ = [
     "BUNDLE_FORMAT",
     "BUNDLE_TOML",
     "BUNDLE_VERSION",
+    "CAPTURE_KINDS",
+    "REGISTERED_KINDS",
     "Bundle",
     "BundleError",
     "Extrinsics",
@@ -62,6 +72,10 @@ SCAN_SUFFIXES = (".npz", ".ply", ".pcd", ".bin")
 POSE_HEADER = ("timestamp", "x", "y", "z", "qx", "qy", "qz", "qw")
 IMU_HEADER = ("timestamp", "wx", "wy", "wz", "ax", "ay", "az")
 SCANS_HEADER = ("index", "timestamp", "file")
+CAPTURE_KINDS = ("spinning_lidar", "terrestrial_scanner", "registered_cloud", "airborne")
+"""Values of ``capture`` in ``bundle.toml`` (default ``spinning_lidar``)."""
+REGISTERED_KINDS = frozenset({"terrestrial_scanner", "registered_cloud", "airborne"})
+"""Capture kinds whose poses are a registration (no range gate, no pose filter)."""
 
 
 class BundleError(ScenekitError):
@@ -148,6 +162,15 @@ class Bundle:
     imu: ImuData | None = None
     ground_truth: PoseSeries | None = None
     meta: dict[str, Any] = field(default_factory=dict)
+    capture: str = "spinning_lidar"
+    """What recorded the scans (:data:`CAPTURE_KINDS`)."""
+    has_odometry: bool = True
+    """False when the bundle has no ``odometry.csv`` (``odometry`` is then identity poses)."""
+
+    @property
+    def registered(self) -> bool:
+        """True when the poses are a registration (:data:`REGISTERED_KINDS`)."""
+        return self.capture in REGISTERED_KINDS
 
     def scan(self, i: int) -> Scan:
         """Read scan number ``i`` (position in :attr:`scans`) and validate it."""
@@ -476,15 +499,35 @@ def read_bundle(root: Path) -> Bundle:
     units = doc.get("units", "m")
     if units != "m":
         raise BundleError(f"units must be 'm', got {units!r}", path=toml_path)
+    capture = doc.get("capture", "spinning_lidar")
+    if capture not in CAPTURE_KINDS:
+        raise BundleError(
+            f"unknown capture {capture!r}",
+            path=toml_path,
+            hint=f"use one of {', '.join(CAPTURE_KINDS)}",
+        )
     scans = _read_scans_csv(root)
-    odometry = read_pose_csv(root / ODOMETRY_CSV)
+    has_odometry = (root / ODOMETRY_CSV).is_file()
+    if has_odometry:
+        odometry = read_pose_csv(root / ODOMETRY_CSV)
+    else:  # registration alone: identity poses at the scan times stand in
+        t_scans = np.array([r.timestamp for r in scans], dtype=np.float64)
+        odometry = PoseSeries(
+            t=t_scans,
+            xyz=np.zeros((len(scans), 3)),
+            quat_xyzw=np.tile([0.0, 0.0, 0.0, 1.0], (len(scans), 1)),
+        )
     imu = read_imu_csv(root / IMU_CSV) if (root / IMU_CSV).is_file() else None
     gt_poses = root / GT_DIR / GT_POSES
     gt = read_pose_csv(gt_poses) if gt_poses.is_file() else None
     if gt is not None and len(gt) != len(scans):
         raise BundleError(f"{len(gt)} ground-truth poses for {len(scans)} scans", path=gt_poses)
     first, last = scans[0].timestamp, scans[-1].timestamp
-    for name, series_t in (("odometry", odometry.t), ("imu", None if imu is None else imu.t)):
+    series = (
+        ("odometry", odometry.t if has_odometry else None),
+        ("imu", None if imu is None else imu.t),
+    )
+    for name, series_t in series:
         if series_t is None:
             continue
         if series_t[0] > first + 1e-6 or series_t[-1] < last - 1e-6:
@@ -503,6 +546,8 @@ def read_bundle(root: Path) -> Bundle:
         imu=imu,
         ground_truth=gt,
         meta=doc,
+        capture=str(capture),
+        has_odometry=has_odometry,
     )
 
 
@@ -546,19 +591,28 @@ def bundle_toml_text(
     imu_to_base: Extrinsics,
     sensor: dict[str, Any] | None = None,
     generator: str = "",
+    capture: str | None = None,
+    georeference: dict[str, Any] | None = None,
 ) -> str:
-    """The ``bundle.toml`` text."""
+    """The ``bundle.toml`` text (``capture`` and ``[georeference]`` only when given)."""
     out = [
         f"format = {_toml_value(BUNDLE_FORMAT)}",
         f"version = {BUNDLE_VERSION}",
         'units = "m"',
         f"generator = {_toml_value(generator)}",
-        "",
     ]
-    if sensor:
-        out.append("[sensor]")
-        out += [f"{k} = {_toml_value(v)}" for k, v in sensor.items()]
-        out.append("")
+    if capture is not None:
+        if capture not in CAPTURE_KINDS:
+            raise BundleError(
+                f"unknown capture {capture!r}", hint=f"use one of {', '.join(CAPTURE_KINDS)}"
+            )
+        out.append(f"capture = {_toml_value(capture)}")
+    out.append("")
+    for title, table in (("sensor", sensor), ("georeference", georeference)):
+        if table:
+            out.append(f"[{title}]")
+            out += [f"{k} = {_toml_value(v)}" for k, v in table.items() if v is not None]
+            out.append("")
     for key, ext in (("lidar", lidar_to_base), ("imu", imu_to_base)):
         out.append(f"[extrinsics.{key}]")
         out.append(f"translation = {_toml_value(list(ext.translation))}")
@@ -570,7 +624,7 @@ def bundle_toml_text(
 def write_bundle(
     out: Path,
     scans: Sequence[tuple[float, Scan]],
-    odometry: PoseSeries,
+    odometry: PoseSeries | None,
     *,
     imu: ImuData | None = None,
     lidar_to_base: Extrinsics | None = None,
@@ -582,10 +636,14 @@ def write_bundle(
     extra: Callable[[Path], None] | None = None,
     overwrite: bool = False,
     generator: str = "",
+    capture: str | None = None,
+    georeference: dict[str, Any] | None = None,
 ) -> None:
     """Write a bundle into ``out`` as a whole (staged folder, then one rename).
 
-    ``scans`` are (timestamp [s], cloud in the sensor frame). ``extra(stage)`` may add
+    ``scans`` are (timestamp [s], cloud in the sensor frame); ``odometry`` None writes no
+    ``odometry.csv`` (registration alone). ``capture`` (:data:`CAPTURE_KINDS`) and
+    ``georeference`` (CRS, world origin) go to ``bundle.toml``. ``extra(stage)`` may add
     files (e.g. ``ground_truth/mesh.ply``) to the staged folder before it is published.
     """
     out = Path(out)
@@ -604,7 +662,8 @@ def write_bundle(
             write_cloud(stage / rel, scan, dtype=dtype)
             rows.append(f"{i},{_fmt(stamp)},{rel}")
         (stage / SCANS_CSV).write_text("\n".join(rows) + "\n", encoding="utf-8")
-        (stage / ODOMETRY_CSV).write_text(pose_csv_text(odometry), encoding="utf-8")
+        if odometry is not None:
+            (stage / ODOMETRY_CSV).write_text(pose_csv_text(odometry), encoding="utf-8")
         if imu is not None:
             (stage / IMU_CSV).write_text(imu_csv_text(imu), encoding="utf-8")
         if ground_truth is not None:
@@ -612,7 +671,12 @@ def write_bundle(
             (stage / GT_DIR / GT_POSES).write_text(pose_csv_text(ground_truth), encoding="utf-8")
         (stage / BUNDLE_TOML).write_text(
             bundle_toml_text(
-                lidar_to_base or Extrinsics(), imu_to_base or Extrinsics(), sensor, generator
+                lidar_to_base or Extrinsics(),
+                imu_to_base or Extrinsics(),
+                sensor,
+                generator,
+                capture=capture,
+                georeference=georeference,
             ),
             encoding="utf-8",
         )

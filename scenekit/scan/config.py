@@ -26,9 +26,10 @@ class _Section(BaseModel):
 class AlignConfig(_Section):
     """Pose estimation: UKF + scan-to-map registration."""
 
-    prediction: Literal["auto", "imu", "imu_odometry", "odometry"] = Field(
+    prediction: Literal["auto", "imu", "imu_odometry", "odometry", "constant_velocity"] = Field(
         "auto",
-        description="auto: imu_odometry (gyro rotation + odometry translation) when imu.csv exists, else odometry",
+        description="auto: imu_odometry (gyro rotation + odometry translation) when imu.csv exists, "
+        "else odometry; without odometry.csv: imu, else constant_velocity (registration alone)",
     )
     method: Literal["gicp", "point_to_plane"] = "gicp"
     scan_voxel_m: float = Field(0.08, gt=0, description="scan downsampling for registration [m]")
@@ -46,6 +47,12 @@ class AlignConfig(_Section):
     meas_sigma_rot_deg: float = Field(0.2, gt=0, description="registration 1-sigma [deg]")
     max_range_m: float = Field(25.0, gt=0, description="ignore returns beyond [m]")
     min_range_m: float = Field(0.3, ge=0, description="ignore returns closer than [m] (robot body)")
+    terrestrial_max_range_m: float = Field(
+        300.0,
+        gt=0,
+        description="capture = terrestrial_scanner: ignore returns beyond [m] (no minimum); "
+        "registered_cloud and airborne captures have no range gate",
+    )
     deskew: bool = Field(
         True, description="undo motion during a sweep when scans have per-point time"
     )
@@ -172,6 +179,12 @@ class PlausibilityConfig(_Section):
     )
     min_structure_share: float = Field(
         0.5, ge=0, le=1, description="RC006: least share of cleaned points on planes"
+    )
+    min_storey_height_m: float = Field(
+        1.5, gt=0, description="RC010: a cloud less tall than this [m] is an object or a surface"
+    )
+    max_storey_span_m: float = Field(
+        200.0, gt=0, description="RC010: a cloud wider than this [m] is terrain, not one storey"
     )
 
     @field_validator("ignore")

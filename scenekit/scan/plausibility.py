@@ -19,7 +19,14 @@ from scenekit.scan.config import PlausibilityConfig
 from scenekit.scan.geometry import F64, mesh_area
 from scenekit.scan.structure import Structure
 
-__all__ = ["CHECKS", "Check", "PlausibilityFinding", "check_structure", "errors_of"]
+__all__ = [
+    "CHECKS",
+    "Check",
+    "PlausibilityFinding",
+    "check_structure",
+    "errors_of",
+    "no_storey_reason",
+]
 
 Level = Literal["error", "warning"]
 
@@ -45,6 +52,7 @@ CHECKS: dict[str, Check] = {
         Check("RC007", "warning", "furniture object larger than a quarter of the floor"),
         Check("RC008", "warning", "no window or door found in any wall"),
         Check("RC009", "warning", "implausible storey height"),
+        Check("RC010", "error", "no storey structure: outdoor or airborne capture, or one object"),
     )
 }
 
@@ -85,17 +93,52 @@ def _inside_share(xy: F64, corners: F64) -> float:
     return float(inside.mean()) if len(xy) else 1.0
 
 
+def no_storey_reason(capture: str, cloud: F64 | None, cfg: PlausibilityConfig) -> str | None:
+    """Why ``cloud`` (N,3) [m] is no storey (RC010), or None when it may be one."""
+    if capture == "airborne":
+        return (
+            'the bundle is an airborne capture (bundle.toml capture = "airborne"): terrain and '
+            "canopy seen from above have no floor, walls and ceiling to reconstruct"
+        )
+    if cloud is None or len(cloud) < 10:
+        return None
+    lo = np.percentile(cloud, 0.5, axis=0)
+    hi = np.percentile(cloud, 99.5, axis=0)
+    size = hi - lo
+    span = float(max(size[0], size[1]))
+    if size[2] < cfg.min_storey_height_m:
+        return (
+            f"the cloud is {size[0]:.2f} x {size[1]:.2f} m and only {size[2]:.2f} m tall "
+            f"(< min_storey_height_m {cfg.min_storey_height_m:g} m): a surface or an object, "
+            "not a room"
+        )
+    if span > cfg.max_storey_span_m:
+        return (
+            f"the cloud spans {size[0]:.0f} x {size[1]:.0f} m (> max_storey_span_m "
+            f"{cfg.max_storey_span_m:g} m) and {size[2]:.0f} m tall: outdoor terrain or a site, "
+            "not one storey (import it with --capture airborne, or raise max_storey_span_m)"
+        )
+    return None
+
+
 def check_structure(
     structure: Structure,
     sensor_path: F64,
     points_clean: int,
     cfg: PlausibilityConfig,
+    *,
+    capture: str = "spinning_lidar",
+    cloud: F64 | None = None,
 ) -> list[PlausibilityFinding]:
     """Run every check on a reconstruction; ``sensor_path`` (S,3) are the sensor positions [m].
 
-    ``points_clean`` is the size of the cleaned cloud the structure was extracted from.
+    ``points_clean`` is the size of the cleaned cloud the structure was extracted from;
+    ``capture`` (the bundle's kind) and ``cloud`` (that cleaned cloud, (N,3) [m]) feed RC010.
     """
     found: list[tuple[str, str]] = []
+    storey = no_storey_reason(capture, cloud, cfg)
+    if storey is not None:
+        found.append(("RC010", storey))
     floor_z, ceiling_z = structure.floor_z, structure.ceiling_z
     sensor_top = float(sensor_path[:, 2].max()) if len(sensor_path) else None
     if sensor_top is not None and ceiling_z <= sensor_top + 0.1:

@@ -12,7 +12,15 @@ from typing import Any
 
 import numpy as np
 
-from scenekit.scan.align import Alignment, GlobalCloud, align_bundle, map_points
+from scenekit.errors import ScenekitError
+from scenekit.scan.align import (
+    Alignment,
+    GlobalCloud,
+    align_bundle,
+    map_points,
+    range_gate,
+    registered_alignment,
+)
 from scenekit.scan.bundle import Bundle, read_bundle
 from scenekit.scan.config import CleanConfig, ReconstructConfig, StructureConfig
 from scenekit.scan.evidence import object_evidence, wall_intensity
@@ -359,9 +367,15 @@ def _reconstruct(
             upd(k + 1, len(bundle.scans))
     timings["read"] = time.perf_counter() - t0
     t = time.perf_counter()
-    with prog("align (UKF + scan-to-map)") as upd:
-        alignment = align_bundle(bundle, cfg.align, scans=scans, progress=upd)
+    if bundle.registered:  # E57 / LAS: the poses are the registration, no sweeps to filter
+        alignment = registered_alignment(bundle)
+    else:
+        with prog("align (UKF + scan-to-map)") as upd:
+            alignment = align_bundle(bundle, cfg.align, scans=scans, progress=upd)
     timings["align"] = time.perf_counter() - t
+    # where the scans were taken from: a spinning LiDAR's or a terrestrial scanner's own
+    # positions; a registered cloud or an airborne tile has no sensor position to use
+    has_views = bundle.capture in ("spinning_lidar", "terrestrial_scanner")
     t = time.perf_counter()
     with prog("map + clean") as upd:
         gcloud = map_points(bundle, alignment, cfg.align, scans)
@@ -387,13 +401,17 @@ def _reconstruct(
         sel = np.sort(rng.choice(len(gcloud.points), size=n_rays, replace=False))
         plane_pts, plane_org = voxel_average(pts, cfg.structure.plane_voxel_m, origins)
         assert plane_org is not None
-        structure = extract_structure(
-            plane_pts,
-            cfg.structure,
-            view_origins=plane_org,
-            ray_origins=gcloud.origins[gcloud.scan_id[sel]],
-            ray_points=gcloud.points[sel],
-        )
+        try:
+            structure = extract_structure(
+                plane_pts,
+                cfg.structure,
+                view_origins=plane_org if has_views else None,
+                ray_origins=gcloud.origins[gcloud.scan_id[sel]] if has_views else None,
+                ray_points=gcloud.points[sel] if has_views else None,
+            )
+        except ScenekitError as exc:
+            _no_storey(bundle, pts, cfg, exc)
+            raise
         upd(1, 1)
     timings["structure"] = time.perf_counter() - t
     t = time.perf_counter()
@@ -428,8 +446,14 @@ def _reconstruct(
         )
         alignment.write_csv(out / "trajectory.csv")
     timings["export"] = time.perf_counter() - t
+    sensor_path = alignment.sensor_poses()[:, :3, 3] if has_views else np.zeros((0, 3))
     findings = check_structure(
-        structure, alignment.sensor_poses()[:, :3, 3], len(pts), cfg.plausibility
+        structure,
+        sensor_path,
+        len(pts),
+        cfg.plausibility,
+        capture=bundle.capture,
+        cloud=pts,
     )
     result = ReconstructResult(
         structure=structure,
@@ -441,7 +465,12 @@ def _reconstruct(
     n_in = int(sum(len(s.points) for s in scans))
     triangles = int(sum(len(f) for _, _, f in objects.values()))
     total = sum(timings.values())
+    gate = range_gate(bundle.capture, cfg.align)
     result.report = {
+        "capture": bundle.capture,
+        "path": _path_taken(bundle, has_views),
+        "range_gate_m": [gate[0], gate[1] if np.isfinite(gate[1]) else None],
+        "odometry": "odometry.csv" if bundle.has_odometry else "none (registration alone)",
         "points_in": n_in,
         "points_mapped": len(gcloud.points),
         "points_dynamic_removed": n_dynamic,
@@ -479,6 +508,42 @@ def _reconstruct(
         timings["evaluate"] = time.perf_counter() - t
         write_text_atomic(out / "report.json", json.dumps(jsonable(result.report), indent=1) + "\n")
     return result
+
+
+def _path_taken(bundle: Bundle, has_views: bool) -> str:
+    """One sentence for the report: which reconstruction path this bundle took."""
+    if bundle.registered:
+        views = (
+            "scanner positions orient surfaces and openings"
+            if has_views
+            else "no sensor positions, so no ray evidence for openings"
+        )
+        return (
+            f"registered ({bundle.capture}): poses taken as they are, no per-scan filter; {views}"
+        )
+    if not bundle.has_odometry:
+        return "spinning LiDAR without odometry: UKF with registration alone"
+    return "spinning LiDAR: UKF (odometry/IMU prediction) + scan-to-map registration"
+
+
+def _no_storey(bundle: Bundle, pts: F64, cfg: ReconstructConfig, exc: ScenekitError) -> None:
+    """Raise RC010 as a :class:`PlausibilityError` when structure extraction failed on a cloud
+    that has no storey structure (the real cause, rather than the missing plane)."""
+    from scenekit.errors import PlausibilityError
+    from scenekit.scan.plausibility import CHECKS, no_storey_reason
+
+    if "RC010" in cfg.plausibility.ignore:
+        return
+    why = no_storey_reason(bundle.capture, pts, cfg.plausibility)
+    if why is None:
+        return
+    check = CHECKS["RC010"]
+    finding = PlausibilityFinding("RC010", check.level, check.title, why)
+    raise PlausibilityError(
+        f"{finding.line()} (structure extraction stopped: {exc.message})",
+        [finding.to_json()],
+        path=bundle.root,
+    ) from None
 
 
 def _fit_budget(

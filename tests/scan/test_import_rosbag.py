@@ -241,12 +241,21 @@ def test_scans_outside_odometry_dropped(tmp_path: Path) -> None:
         import_rosbag(src2, tmp_path / "bundle2")
 
 
-def test_no_odometry_lists_topics(tmp_path: Path) -> None:
+def test_no_odometry_imports_for_registration_alone(tmp_path: Path) -> None:
+    """A bag without nav_msgs/Odometry gives a bundle without odometry.csv (LiDAR-only)."""
     src = bag_path(tmp_path, "ros1")
-    write_bag(src, "ros1", odometry=False)
-    with pytest.raises(BundleError, match=r"no odometry topic .*/imu/data .*/points"):
-        import_rosbag(src, tmp_path / "bundle")
-    assert not (tmp_path / "bundle").exists()
+    exp = write_bag(src, "ros1", odometry=False, imu=False)
+    report = import_rosbag(src, tmp_path / "bundle")
+    assert report.odom_topic == "" and report.scans == len(exp.scan_t)
+    assert any("registration alone" in n for n in report.notes)
+    b = read_bundle(tmp_path / "bundle")
+    assert not b.has_odometry and not (tmp_path / "bundle" / "odometry.csv").exists()
+    np.testing.assert_allclose([r.timestamp for r in b.scans], np.asarray(exp.scan_t) - 0.5)
+    # --odom-topic none ignores an odometry topic that is there
+    src2 = tmp_path / "with_odom.bag"
+    write_bag(src2, "ros1")
+    report = import_rosbag(src2, tmp_path / "bundle2", odom_topic="none")
+    assert not read_bundle(tmp_path / "bundle2").has_odometry and report.imu_topic == "/imu/data"
 
 
 def test_wrong_topic_names(tmp_path: Path) -> None:

@@ -1,13 +1,18 @@
 """Import a ROS 1 ``.bag`` or a ROS 2 bag folder (``metadata.yaml`` + ``.db3``/``.mcap``).
 
 Reads ``sensor_msgs/PointCloud2`` (scans, sensor frame), ``nav_msgs/Odometry`` (the
-drifting base pose, required) and ``sensor_msgs/Imu`` (optional) with
+drifting base pose, optional) and ``sensor_msgs/Imu`` (optional) with
 :class:`rosbags.highlevel.AnyReader` and writes a scan bundle with
-:func:`scenekit.scan.bundle.write_bundle`.
+:func:`scenekit.scan.bundle.write_bundle`. A bag without odometry (or with
+``odom_topic="none"``) gives a bundle without ``odometry.csv``: ``reconstruct`` then aligns
+the scans by registration alone (constant-velocity prediction). Raw
+``velodyne_msgs/VelodyneScan`` packets are not decoded: the error names the driver
+(``velodyne_pointcloud``) that turns them into PointCloud2.
 
 Conventions:
 
 - Times come from ``header.stamp`` and are written relative to the first odometry stamp
+  (the first cloud stamp without odometry)
   (``time_origin_s`` in the report, ROS time [s]) so that ``scans.csv`` keeps µs digits (ns-exact until then).
 - Per-point time fields (``t``, ``time``, ``timestamp``): integers are nanoseconds, floats
   seconds; values that look absolute (> 1e5 s, or > 1e15 ns) are made relative to the
@@ -40,6 +45,13 @@ F64 = npt.NDArray[np.float64]
 CLOUD_TYPES = ("sensor_msgs/msg/PointCloud2", "sensor_msgs/PointCloud2")
 ODOM_TYPES = ("nav_msgs/msg/Odometry", "nav_msgs/Odometry")
 IMU_TYPES = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")
+PACKET_TYPES = {
+    "velodyne_msgs/msg/VelodyneScan": "velodyne_pointcloud (ROS 1: rosrun velodyne_pointcloud "
+    "cloud_node / transform_node; ROS 2: the velodyne_pointcloud transform node, or nebula)",
+    "velodyne_msgs/VelodyneScan": "velodyne_pointcloud (rosrun velodyne_pointcloud cloud_node)",
+    "ouster_msgs/msg/PacketMsg": "the ouster-ros driver (os_cloud node)",
+    "pandar_msgs/msg/PandarScan": "the Hesai pandar driver (or nebula)",
+}
 TIME_FIELDS = ("t", "time", "timestamp")
 INTENSITY_FIELDS = ("intensity", "intensities", "i")
 # sensor_msgs/PointField datatype -> numpy type code
@@ -247,16 +259,30 @@ def import_rosbag(
         raise BundleError(f"cannot read bag: {exc}", path=src) from exc
     try:
         topics = {name: info.msgtype or "" for name, info in reader.topics.items()}
+        packets = [(t, m) for t, m in sorted(topics.items()) if m in PACKET_TYPES]
+        if packets and cloud_topic is None and not any(m in CLOUD_TYPES for m in topics.values()):
+            topic, msgtype = packets[0]
+            raise BundleError(
+                f"{topic} holds raw {msgtype} packets and the bag has no PointCloud2; scenekit "
+                "does not decode sensor packets",
+                path=src,
+                hint=f"convert them to sensor_msgs/PointCloud2 with {PACKET_TYPES[msgtype]}, "
+                "record that topic, and import the new bag",
+            )
         c_topic = _pick_topic(
             topics, CLOUD_TYPES, cloud_topic, "point cloud", "--cloud-topic", src, required=True
         )
-        o_topic = _pick_topic(
-            topics, ODOM_TYPES, odom_topic, "odometry", "--odom-topic", src, required=True
+        o_topic = (
+            None
+            if odom_topic == "none"
+            else _pick_topic(
+                topics, ODOM_TYPES, odom_topic, "odometry", "--odom-topic", src, required=False
+            )
         )
         i_topic = _pick_topic(
             topics, IMU_TYPES, imu_topic, "IMU", "--imu-topic", src, required=False
         )
-        assert c_topic is not None and o_topic is not None
+        assert c_topic is not None
 
         def messages(topic: str) -> Iterator[Any]:
             conns = [c for c in reader.connections if c.topic == topic]
@@ -270,18 +296,21 @@ def import_rosbag(
 
         odo_t: list[int] = []  # header.stamp [ns]
         odo: list[tuple[float, ...]] = []
-        for msg in messages(o_topic):
-            p, q = msg.pose.pose.position, msg.pose.pose.orientation
-            odo_t.append(_stamp_ns(msg))
-            odo.append((p.x, p.y, p.z, q.x, q.y, q.z, q.w))
-        if not odo:
-            raise BundleError(f"{o_topic}: no odometry messages", path=src)
-        _check_increasing(odo_t, o_topic, src)
-        odo_arr = np.asarray(odo, dtype=np.float64)
-        qn = np.linalg.norm(odo_arr[:, 3:], axis=1)
-        if (qn < 1e-6).any() or not np.isfinite(odo_arr).all():
-            i = int(np.nonzero((qn < 1e-6) | ~np.isfinite(odo_arr).all(axis=1))[0][0])
-            raise BundleError(f"{o_topic}: message {i} has a zero or non-finite pose", path=src)
+        odo_arr = np.zeros((0, 7))
+        qn = np.zeros(0)
+        if o_topic is not None:
+            for msg in messages(o_topic):
+                p, q = msg.pose.pose.position, msg.pose.pose.orientation
+                odo_t.append(_stamp_ns(msg))
+                odo.append((p.x, p.y, p.z, q.x, q.y, q.z, q.w))
+            if not odo:
+                raise BundleError(f"{o_topic}: no odometry messages", path=src)
+            _check_increasing(odo_t, o_topic, src)
+            odo_arr = np.asarray(odo, dtype=np.float64)
+            qn = np.linalg.norm(odo_arr[:, 3:], axis=1)
+            if (qn < 1e-6).any() or not np.isfinite(odo_arr).all():
+                i = int(np.nonzero((qn < 1e-6) | ~np.isfinite(odo_arr).all(axis=1))[0][0])
+                raise BundleError(f"{o_topic}: message {i} has a zero or non-finite pose", path=src)
 
         imu_t: list[int] = []
         imu: list[tuple[float, ...]] = []
@@ -316,7 +345,12 @@ def import_rosbag(
         reader.close()
 
     # keep the scans covered by odometry (and IMU) samples
-    lo, hi = odo_t[0], odo_t[-1]
+    if o_topic is None:
+        notes.append(
+            "no odometry: the bundle has no odometry.csv; reconstruct aligns the scans by "
+            "registration alone (constant-velocity prediction)"
+        )
+    lo, hi = (odo_t[0], odo_t[-1]) if odo_t else (cloud_t[0], cloud_t[-1])
     if imu_t:
         lo, hi = max(lo, imu_t[0]), min(hi, imu_t[-1])
     covered = [lo - 1000 <= t <= hi + 1000 for t in cloud_t]
@@ -325,6 +359,8 @@ def import_rosbag(
             f"no scan of {c_topic} ({cloud_t[0] * 1e-9:.3f}..{cloud_t[-1] * 1e-9:.3f} s) lies within the "
             f"odometry/IMU time span {lo * 1e-9:.3f}..{hi * 1e-9:.3f} s",
             path=src,
+            hint="the topics are probably stamped by different clocks; pass --odom-topic none to "
+            "import the clouds alone (registration-only alignment)",
         )
     if not all(covered):
         notes.append(f"dropped {covered.count(False)} scans outside the odometry/IMU time span")
@@ -344,7 +380,9 @@ def import_rosbag(
         scale = max(imax) if imax else vmax
         notes.append(f"intensity divided by {scale:.6g} to lie in 0..1")
 
-    t0 = odo_t[0]
+    t0 = odo_t[0] if odo_t else cloud_t[0]
+    if imu_t and not odo_t:
+        t0 = min(t0, imu_t[0])
     notes.append(f"timestamps are relative to ROS time {t0 // 10**9}.{t0 % 10**9:09d} s")
     if every > 1:
         notes.append(f"kept every {every}th cloud")
@@ -361,10 +399,14 @@ def import_rosbag(
         )
         for t, c in zip(cloud_t, clouds, strict=True)
     ]
-    odometry = PoseSeries(
-        t=(np.asarray(odo_t) - t0) * 1e-9,
-        xyz=odo_arr[:, :3],
-        quat_xyzw=odo_arr[:, 3:] / qn[:, None],
+    odometry = (
+        PoseSeries(
+            t=(np.asarray(odo_t) - t0) * 1e-9,
+            xyz=odo_arr[:, :3],
+            quat_xyzw=odo_arr[:, 3:] / qn[:, None],
+        )
+        if odo_t
+        else None
     )
     imu_data = None
     if imu:
@@ -389,7 +431,7 @@ def import_rosbag(
         time_span_s=(cloud_t[-1] - cloud_t[0]) * 1e-9,
         notes=notes,
         cloud_topic=c_topic,
-        odom_topic=o_topic,
+        odom_topic=o_topic or "",
         imu_topic=i_topic,
         odometry_samples=len(odo_t),
         imu_samples=len(imu_t),
