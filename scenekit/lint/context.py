@@ -202,6 +202,8 @@ class Context:
 
     def children(self, elem: etree._Element) -> list[etree._Element]:
         """Child elements in the assembled scene (``<include>``s replaced by what they bring)."""
+        if not self._included:
+            return list(elem.iterchildren(etree.Element))
         out: list[etree._Element] = []
         for c in elem:
             if not isinstance(c.tag, str):
@@ -233,7 +235,14 @@ class Context:
         """The locator's record of ``elem``'s start tag."""
         doc = self.doc(elem)
         i = doc.index.get(elem)
-        return doc.locator.tags[i] if i is not None else None
+        if i is None:
+            return None
+        tags = doc.locator.tags
+        if len(tags) != len(doc.index):  # pragma: no cover - the scan always aligns with lxml
+            raise AssertionError(
+                f"{doc.path}: locator found {len(tags)} tags, lxml {len(doc.index)}"
+            )
+        return tags[i]
 
     def span(self, elem: etree._Element, attr: str | None = None) -> tuple[int, int]:
         """Byte span (in its own file) of an element's start tag, or of one attribute's value."""

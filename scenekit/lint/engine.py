@@ -299,8 +299,8 @@ def lint_bytes(data: bytes, path: Path, run: RunSettings) -> FileResult | None:
     if root.tag != "scene":
         return None
     locator = Locator(data)
-    depth = max((t.depth for t in locator.tags), default=0) + 1
-    if depth > MAX_DEPTH:
+    if too_deep(root):
+        depth = max((t.depth for t in locator.tags), default=0) + 1
         found = [
             _finding(
                 "SK001", path, f"elements are nested {depth} deep (a scene may nest {MAX_DEPTH})"
@@ -308,10 +308,6 @@ def lint_bytes(data: bytes, path: Path, run: RunSettings) -> FileResult | None:
         ]
         return FileResult(path, _finish(found, path, run))
     elements = list(root.iter(etree.Element))
-    if len(elements) != len(locator.tags):  # pragma: no cover - defensive
-        raise AssertionError(
-            f"{path}: locator found {len(locator.tags)} tags, lxml {len(elements)}"
-        )
     ctx = Context(
         path=path, data=data, root=root, locator=locator, settings=run.settings, elements=elements
     )
@@ -323,7 +319,7 @@ def lint_bytes(data: bytes, path: Path, run: RunSettings) -> FileResult | None:
         if any(code.startswith(prefix) for code in enabled):
             family(ctx)
     findings = [f for f in ctx.findings if f.code in enabled]
-    if run.allow_suppressions:
+    if run.allow_suppressions and any(d.locator.has_directives() for d in ctx.docs):
         kept: list[Finding] = []
         for doc in ctx.docs:  # each file's directives cover that file's findings
             mine = [f for f in findings if f.path == doc.path]
@@ -340,6 +336,14 @@ def lint_bytes(data: bytes, path: Path, run: RunSettings) -> FileResult | None:
             f.fix = None  # --fix edits the file it was given, never a fragment others may share
     included = [doc.path for doc in ctx.docs[1:]]
     return FileResult(path, _finish(findings, path, run, enabled), included=included)
+
+
+_TOO_DEEP = etree.XPath("boolean(" + "/*" * (MAX_DEPTH + 1) + ")")
+
+
+def too_deep(root: etree._Element) -> bool:
+    """Whether elements nest deeper than ``MAX_DEPTH`` (one XPath in C, no Python walk)."""
+    return bool(_TOO_DEEP(root.getroottree()))
 
 
 def _enabled_for(path: Path, run: RunSettings) -> frozenset[str]:

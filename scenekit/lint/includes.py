@@ -18,7 +18,7 @@ from lxml import etree
 
 from scenekit.lint.context import Context, Doc
 from scenekit.lint.locator import Locator
-from scenekit.scene.xmlsafe import MAX_DEPTH, MAX_XML_BYTES
+from scenekit.scene.xmlsafe import MAX_XML_BYTES
 
 MAX_INCLUDE_DEPTH = 15
 """Mitsuba's ``MI_XML_INCLUDE_MAX_RECURSION``."""
@@ -192,9 +192,10 @@ def _load(ctx: Context, elem: etree._Element, doc: Doc, stack: tuple[str, ...]) 
     ctx.findings.extend(early)  # SK001-SK003, at the fragment's own file and line
     if root is None:
         return None
+    from scenekit.lint.engine import too_deep
+
     locator = Locator(data)
-    depth = max((t.depth for t in locator.tags), default=0) + 1
-    if depth > MAX_DEPTH or len(locator.tags) != sum(1 for _ in root.iter(etree.Element)):
+    if too_deep(root):
         ctx.report(
             "SK009", elem, f'included file "{raw}" is nested too deep to read', attr="filename"
         )

@@ -26,6 +26,7 @@ _TOKEN = re.compile(
     rb"|<(?P<start>[^\s/>!?]+)(?P<attrs>(?:\s+[^\s=/>]+\s*=\s*(?:\"[^\"]*\"|'[^']*'))*)\s*(?P<close>/?)>",
     re.S,
 )
+_DIRECTIVE_HINT = re.compile(rb"<!--\s*scenekit", re.I)
 _ATTR = re.compile(rb"([^\s=/>]+)\s*=\s*(?:\"([^\"]*)\"|'([^']*)')")
 
 
@@ -60,15 +61,43 @@ class Locator:
     def __init__(self, data: bytes) -> None:
         self.data = data
         self._ascii = data.isascii()  # then a column is a byte count: no slice per finding
-        self._line_starts = [0]
-        self._line_starts.extend(m.end() for m in re.finditer(rb"\n", data))
-        self.tags: list[Tag] = []
-        self.comments: list[Comment] = []
-        self._scan()
+        self._starts: list[int] | None = None
+        self._tags: list[Tag] | None = None
+        self._comments: list[Comment] = []
+
+    # The scan is lazy: a clean scene without suppression comments never needs positions,
+    # and scanning costs about 3x the parse.
+
+    @property
+    def _line_starts(self) -> list[int]:
+        if self._starts is None:
+            self._starts = [0]
+            self._starts.extend(m.end() for m in re.finditer(rb"\n", self.data))
+        return self._starts
+
+    @property
+    def tags(self) -> list[Tag]:
+        """Every start tag, in document order (``root.iter()`` order)."""
+        if self._tags is None:
+            self._tags = []
+            self._scan()
+        return self._tags
+
+    @property
+    def comments(self) -> list[Comment]:
+        """Every comment, in document order."""
+        if self._tags is None:
+            _ = self.tags
+        return self._comments
+
+    def has_directives(self) -> bool:
+        """Whether any comment may be a ``scenekit:`` directive (cheap: no scan)."""
+        return _DIRECTIVE_HINT.search(self.data) is not None
 
     def _scan(self) -> None:
         data = self.data
-        tags = self.tags
+        assert self._tags is not None
+        tags = self._tags
         append = tags.append
         stack: list[int] = []
         pending: list[tuple[int, int]] = []  # (comment index, depth) awaiting a sibling
@@ -112,7 +141,7 @@ class Locator:
                 first = bisect.bisect_left(starts, line_start)
                 if first < len(tags) and tags[first].start < start:
                     line_tag = first
-            self.comments.append(
+            self._comments.append(
                 Comment(start, end, text, depth, own_line, next_tag.get(ci), line_tag)
             )
 

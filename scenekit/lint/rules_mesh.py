@@ -265,9 +265,10 @@ def _really_inside(path: Path, root: Path) -> bool:
     target = (
         os.path.realpath(path)
         if os.path.islink(path)
-        else os.path.join(_realdir(str(path.parent)), path.name)
+        else os.path.join(_realdir(os.path.dirname(path)), os.path.basename(path))
     )
-    return os.path.commonpath([real_root, target]) == real_root
+    # both are absolute, normalised real paths: a prefix test is exact (and 5x commonpath)
+    return target == real_root or target.startswith(real_root.rstrip(os.sep) + os.sep)
 
 
 def inside(ctx: Context, path: Path, raw: str | None = None) -> bool:

@@ -39,9 +39,12 @@ def check(ctx: Context) -> None:
 
     known_bsdfs: list[str] | None = None  # for did-you-mean; built once, not per bad <ref>
     check_attrs = ctx.wants("SK010") or ctx.wants("SK011")
+    namespaces = any(b"xmlns" in d.data for d in ctx.docs)
     for elem in ctx.elements:
         if check_attrs:
-            _check_element(ctx, elem)
+            allowed = ATTRIBUTES.get(elem.tag)
+            if allowed is None or namespaces or not allowed.issuperset(elem.keys()):
+                _check_element(ctx, elem)
         attrib = elem.attrib
         if not attrib:
             continue

@@ -48,6 +48,7 @@ __all__ = [
     "RuleMatch",
     "default_rules_path",
     "load_naming_rules",
+    "name_keys",
     "normalise_name",
 ]
 
@@ -86,8 +87,13 @@ _NUMERIC_SUFFIX_RE = re.compile(r"(?:_\d+)+$")
 # -- names ----------------------------------------------------------------------------------
 
 
+_CAMEL_ASCII_RE = re.compile(r"(?<=[a-z])(?=[A-Z])|(?<=[A-Z])(?=[A-Z][a-z])")
+
+
 def _split_camel(text: str) -> str:
     """``GlassDoor`` -> ``Glass_Door``, ``HVACUnit`` -> ``HVAC_Unit`` (any script with case)."""
+    if text.isascii():  # the same rule as the loop below, in one C pass
+        return _CAMEL_ASCII_RE.sub("_", text)
     out: list[str] = []
     for i, ch in enumerate(text):
         if i and ch.isupper():
@@ -108,11 +114,17 @@ def normalise_name(name: str, *, strip_suffix: bool = True) -> str:
     numeric parts (``_003``, ``.001``) removed. ``"窗户2"`` stays ``"窗户2"``: digits only go
     with a separator.
     """
-    text = unicodedata.normalize("NFKC", name).strip()
+    short, full = name_keys(name)
+    return short if strip_suffix else full
+
+
+def name_keys(name: str) -> tuple[str, str]:
+    """``(normalise_name(name), normalise_name(name, strip_suffix=False))`` in one pass."""
+    text = name.strip() if name.isascii() else unicodedata.normalize("NFKC", name).strip()
     text = _MESH_PREFIX_RE.sub("", text, count=1)
     text = _split_camel(text).lower()
-    text = _SEPARATORS_RE.sub("_", text).strip("_")
-    return _NUMERIC_SUFFIX_RE.sub("", text) if strip_suffix else text
+    full = _SEPARATORS_RE.sub("_", text).strip("_")
+    return _NUMERIC_SUFFIX_RE.sub("", full), full
 
 
 # -- rules ----------------------------------------------------------------------------------
@@ -206,9 +218,7 @@ class NamingRules:
         same form with its numeric suffix kept (``obj_17``), so ``^obj_17$`` can single out
         one object while ``wall`` still matches ``Wall.001``.
         """
-        keys = tuple(
-            dict.fromkeys((normalise_name(name), normalise_name(name, strip_suffix=False)))
-        )
+        keys = tuple(dict.fromkeys(name_keys(name)))
         for rule, patterns in self._compiled:
             if rule.when is not None and not rule.when.holds(evidence):
                 continue

@@ -6,9 +6,10 @@ from pathlib import Path
 
 import pytest
 
+from scenekit.lint.engine import lint_file
 from scenekit.lint.registry import RULES
 
-from .helpers import RULE_FIXTURES, expected, lint_fixture
+from .helpers import RULE_FIXTURES, expected, lint_fixture, run_settings
 
 
 @pytest.mark.parametrize("fixture", RULE_FIXTURES, ids=lambda p: p.stem)
@@ -40,3 +41,36 @@ def test_every_fail_fixture_shows_its_rule() -> None:
         if p.stem.endswith("_fail"):
             code = p.stem[:5]
             assert any(c == code for _, c in expected(p.read_text())), p.name
+
+
+def test_naming_verdicts_shared_across_digit_runs_only_when_patterns_are_digit_blind(
+    tmp_path: Path,
+) -> None:
+    """SK301 memoises a verdict per name with digit runs collapsed, unless a pattern can
+    see digits: then ``slot_1`` and ``slot_12`` must still be judged apart."""
+    from scenekit.lint.runconfig import CliOverrides
+
+    from .helpers import stage
+
+    rules = tmp_path / "rules.toml"
+    rules.write_text(
+        'version = 1\n[[rule]]\nid = "pane-one"\npatterns = [\'^slot_1$\']\ncategory = "window"\n'
+        'materials = ["glass"]\nthickness_m = 0.01\n',
+        encoding="utf-8",
+    )
+    fixture = Path(__file__).parent / "fixtures" / "rules" / "SK301_pass.xml"
+    path = stage(fixture, tmp_path)
+    shapes = "".join(
+        f'<shape type="ply" id="mesh-slot_{n}"><string name="filename" value="meshes/tri.ply"/>'
+        '<ref id="wood"/></shape>'
+        for n in ("12", "1", "7", "1")  # a miss first: a shared verdict would hide "1"
+    )
+    path.write_text(
+        '<scene version="2.1.0"><bsdf type="itu-radio-material" id="wood">'
+        f'<string name="type" value="wood"/></bsdf>{shapes}</scene>',
+        encoding="utf-8",
+    )
+    result = lint_file(path, run_settings(CliOverrides(rules=[rules], select=["SK301"])))
+    assert result is not None
+    flagged = sorted(f.message.split('"')[1] for f in result.findings)
+    assert flagged == ["slot_1", "slot_1"]
