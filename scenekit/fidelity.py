@@ -101,7 +101,7 @@ def _beam_gains(ds: Any, rows: list[dict[str, Any]]) -> F64 | None:
         for r in rows:
             rel = str(r["shard"])
             if rel not in by_shard:
-                h5 = h5py.File(ds.run_dir / rel, "r")
+                h5 = h5py.File(ds.path_of(rel), "r")
                 by_shard[rel] = h5["beams/gain_db"][()] if "beams/gain_db" in h5 else None
                 h5.close()
             g = by_shard[rel]

@@ -238,3 +238,24 @@ def test_street_canyon_equals_direct_sionna(rt: ModuleType, tmp_path: Path) -> N
     assert images == ["radio_map_street_bs.png", "trajectory_walk_bs.mp4"]
     assert (res.run_dir / "images" / "trajectory_walk_bs.mp4").stat().st_size > 1000
     assert (res.run_dir / "manifest.csv").read_text().count("\n") == 1 + 8
+
+
+def test_manifest_paths_stay_inside_the_run(tiny: Path, tmp_path: Path) -> None:
+    """A manifest from elsewhere cannot make the reader open files outside its run folder."""
+    from scenekit.dataset.manifest import MANIFEST
+    from scenekit.errors import SceneFormatError
+
+    res = simulate(tiny, los_config(), tmp_path / "run")
+    manifest = res.run_dir / MANIFEST
+    text = manifest.read_text(encoding="utf-8")
+    with scenekit.dataset.open(res.run_dir) as ds:
+        shard = str(ds.rows[0]["shard"])
+    (tmp_path / "outside.h5").write_bytes((res.run_dir / shard).read_bytes())
+    manifest.write_text(text.replace(shard, "../outside.h5"), encoding="utf-8")
+    with (
+        pytest.raises(SceneFormatError, match="leads outside the dataset folder"),
+        scenekit.dataset.open(res.run_dir, verify=True),
+    ):
+        pass
+    with scenekit.dataset.open(res.run_dir) as ds, pytest.raises(SceneFormatError):
+        ds[0]

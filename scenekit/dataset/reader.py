@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from scenekit.confine import confined
 from scenekit.dataset.h5 import file_sha256
 from scenekit.dataset.manifest import MANIFEST, read_manifest
 from scenekit.errors import SceneFormatError
@@ -66,7 +67,13 @@ class Sample:
             raise KeyError(f"no image of camera {camera!r} for this sample")
         from PIL import Image  # matplotlib's dependency
 
-        with Image.open(self.run_dir / rel) as im:
+        path = confined(self.run_dir, rel)
+        if path is None:
+            raise SceneFormatError(
+                f"camera {camera!r}: image path {rel!r} leads outside the dataset folder",
+                path=self.run_dir,
+            )
+        with Image.open(path) as im:
             return np.asarray(im.convert("RGB"), dtype=np.uint8)
 
     def bounce_objects(self, path: int) -> list[str]:
@@ -141,17 +148,28 @@ class Dataset:
         for row in self.rows:
             seen[row["shard"]] = (row["shard_sha256"], int(row["shard_bytes"]))
         for rel, (sha, size) in seen.items():
-            path = self.run_dir / rel
+            path = self.path_of(rel)
             if not path.is_file() or path.stat().st_size != size or file_sha256(path) != sha:
                 raise SceneFormatError(
                     f"shard {rel} is missing or does not match the manifest", path=path
                 )
 
+    def path_of(self, rel: str) -> Path:
+        """A manifest path inside the run folder (symlinks followed), or a one-line error."""
+        path = confined(self.run_dir, rel)
+        if path is None:
+            raise SceneFormatError(
+                f"manifest names {rel!r}, which leads outside the dataset folder",
+                path=self.run_dir,
+                hint="a manifest may only name files inside its own folder",
+            )
+        return path
+
     def _shard(self, rel: str) -> Any:
         import h5py
 
         if rel not in self._shards:
-            self._shards[rel] = h5py.File(self.run_dir / rel, "r")
+            self._shards[rel] = h5py.File(self.path_of(rel), "r")
         return self._shards[rel]
 
     def __getitem__(self, i: int) -> Sample:

@@ -35,6 +35,7 @@ import numpy as np
 import numpy.typing as npt
 
 from scenekit.atomic import atomic_dir
+from scenekit.confine import confined
 from scenekit.errors import OutputExistsError, ScenekitError
 
 __all__ = [
@@ -175,7 +176,14 @@ class Bundle:
     def scan(self, i: int) -> Scan:
         """Read scan number ``i`` (position in :attr:`scans`) and validate it."""
         rec = self.scans[i]
-        return read_cloud(self.root / rec.file, scan_index=rec.index)
+        path = confined(self.root, rec.file)
+        if path is None:  # a symlink out of the bundle (scans.csv paths are checked lexically)
+            raise BundleError(
+                f"scan {rec.index}: {rec.file} leads outside the bundle (a symlink?)",
+                path=self.root / SCANS_CSV,
+                hint="copy the scan file into the bundle instead of linking it",
+            )
+        return read_cloud(path, scan_index=rec.index)
 
     @property
     def gt_dir(self) -> Path:
@@ -208,6 +216,31 @@ def _check_cloud(points: npt.NDArray[Any], path: Path, scan_index: int | None) -
     return arr
 
 
+MAX_NPZ_BYTES = 4 * 2**30
+"""Largest uncompressed NPZ scan we inflate [bytes] (a real sweep is a few MiB)."""
+MAX_NPZ_RATIO = 200
+"""Largest uncompressed/compressed ratio; float point clouds compress less than 3x."""
+
+
+def _check_npz_size(path: Path, where: str) -> None:
+    """Refuse an NPZ whose members would inflate far beyond the file (a zip bomb)."""
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(path) as zf:
+            total = sum(info.file_size for info in zf.infolist())
+    except (zipfile.BadZipFile, OSError) as exc:
+        raise BundleError(f"corrupt NPZ{where}: {exc}", path=path) from None
+    size = max(path.stat().st_size, 1)
+    if total > MAX_NPZ_BYTES or total > MAX_NPZ_RATIO * size + 2**20:
+        raise BundleError(
+            f"NPZ{where} would inflate to {total / 2**20:.0f} MiB from {size / 2**20:.1f} MiB "
+            f"(more than {MAX_NPZ_RATIO}x or {MAX_NPZ_BYTES // 2**30} GiB): corrupt or hostile",
+            path=path,
+            hint="re-export the scan; scenekit scan clouds are stored with np.savez_compressed",
+        )
+
+
 def read_cloud(path: Path, *, scan_index: int | None = None) -> Scan:
     """Read one sensor-frame cloud: NPZ (``points``, ``intensity``, ``time``), PLY, PCD or KITTI ``.bin``."""
     path = Path(path)
@@ -218,6 +251,7 @@ def read_cloud(path: Path, *, scan_index: int | None = None) -> Scan:
     intensity: npt.NDArray[Any] | None = None
     ptime: npt.NDArray[Any] | None = None
     if suffix == ".npz":
+        _check_npz_size(path, where)
         try:
             with np.load(path, allow_pickle=False) as data:
                 if "points" not in data.files:

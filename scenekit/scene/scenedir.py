@@ -17,6 +17,7 @@ from pydantic import ValidationError
 
 from scenekit import __version__
 from scenekit.atomic import atomic_dir
+from scenekit.confine import confined
 from scenekit.errors import OutputExistsError, SceneFormatError
 from scenekit.scene.mesh_io import Faces, Vertices, read_ply_header, write_ply
 from scenekit.scene.mitsuba_xml import legacy_itu_type, material_name
@@ -189,10 +190,9 @@ def read_scene_dir(path: Path) -> Scene:
         first = exc.errors()[0]
         where = ".".join(str(p) for p in first["loc"])
         raise SceneFormatError(f"{where}: {first['msg']}", path=sidecar) from None
-    root = path.resolve()
     for obj in scene.objects:
-        full = (root / obj.mesh).resolve()
-        if not full.is_relative_to(root):
+        full = confined(path, obj.mesh)
+        if full is None:
             raise SceneFormatError(
                 f"object {obj.name!r}: mesh path {obj.mesh!r} escapes the scene dir", path=sidecar
             )
