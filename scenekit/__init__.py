@@ -13,12 +13,11 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from scenekit import dataset
+from scenekit._version import __version__
 
 if TYPE_CHECKING:
     from scenekit.pipeline import PipelineResult
     from scenekit.rt.simulate import SimulationResult
-
-__version__ = "0.1.0"
 
 __all__ = ["__version__", "dataset", "run", "simulate"]
 

@@ -233,7 +233,10 @@ def load_pipeline_config(path: Path | str) -> PipelineConfig:
         return parse_pipeline_config(_read_doc(path), path.resolve().parent)
     except ConfigError as exc:
         if exc.path is None or Path(str(exc.path)) == path.resolve().parent:
-            exc.path = path
+            # a new error, so that str(exc) (built at construction) names the file too
+            raise ConfigError(
+                exc.message, path=path, line=exc.line, column=exc.column, hint=exc.hint
+            ) from None
         raise
 
 
@@ -688,7 +691,7 @@ def run(
     stages that depend on it) and ``overwrite`` empties ``out`` first. Raises :class:`LintFailedError` (after writing ``OUT/lint.json``) when the
     twin has lint errors, and other :class:`ScenekitError` subclasses for user errors.
     """
-    import scenekit
+    from scenekit._version import __version__
     from scenekit.scan.bundle import GT_DIR, read_bundle
 
     t_start = time.perf_counter()
@@ -714,7 +717,7 @@ def run(
     n = len(STAGES)
     records: list[StageRecord] = []
     keys: dict[str, str] = {}
-    version = scenekit.__version__
+    version = __version__
 
     @contextmanager
     def stage(name: str, key: str, marker: Path) -> Iterator[StageRecord | None]:

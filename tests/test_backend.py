@@ -270,7 +270,7 @@ def test_configure_refuses_an_old_llvm_already_loaded() -> None:
 def test_import_open3d_builds_a_point_cloud() -> None:
     import numpy as np
 
-    from scenekit.scan.o3d import import_open3d, libusb_source, open3d_version
+    from scenekit.o3d import import_open3d, libusb_source, open3d_version
 
     o3d = import_open3d()
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.random.rand(100, 3)))

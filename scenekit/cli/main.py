@@ -10,7 +10,7 @@ import sys
 
 import typer
 
-from scenekit import __version__
+from scenekit._version import __version__
 from scenekit.cli.options import fail
 
 __all__ = ["app", "fail", "main"]

@@ -124,10 +124,11 @@ def assign_cmd(
 
     Example: scenekit materials assign scenes/office -o scenes/office --force -f 28GHz
     """
-    from scenekit.convert import check_materials, load_scene_input
+    from scenekit.convert import check_materials
     from scenekit.materials.assign import assign_materials
     from scenekit.materials.itu import load_itu_table
     from scenekit.materials.rules import load_naming_rules
+    from scenekit.scene.from_xml import load_scene_input
     from scenekit.scene.scenedir import write_scene_dir
 
     f_hz = parse_frequency(frequency)

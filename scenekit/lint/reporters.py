@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from scenekit import __version__
+from scenekit._version import __version__
 from scenekit.lint.engine import FileResult
 from scenekit.lint.findings import Finding, Severity
 from scenekit.lint.registry import RULES, all_rules

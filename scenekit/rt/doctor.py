@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from scenekit import __version__
+from scenekit._version import __version__
 from scenekit.errors import ScenekitError
 from scenekit.rt.backend import BackendInfo, choose_variant, versions
 
@@ -97,7 +97,7 @@ def _dist_version(name: str) -> str:
 
 
 def _all_versions() -> dict[str, str]:
-    from scenekit.scan.o3d import open3d_version
+    from scenekit.o3d import open3d_version
 
     out = {"python": platform.python_version(), "scenekit": __version__}
     out.update(versions())
@@ -204,7 +204,7 @@ def _run_smoke(timeout_s: float) -> SmokeResult:
 
 def run_doctor(check_ray_tracer: bool = True, timeout_s: float = DEFAULT_TIMEOUT_S) -> DoctorReport:
     """Check the backend choice, versions, Open3D and (optionally) a real tiny ray trace."""
-    from scenekit.scan.o3d import import_open3d, libusb_source
+    from scenekit.o3d import import_open3d, libusb_source
 
     problems: list[str] = []
     backend: BackendInfo | None = None

@@ -66,7 +66,7 @@ def resolve_scene(path: Path) -> SceneSource:
         return SceneSource(xml, model, _hash_files(path, files), tuple(files))
     if not path.is_file():
         raise SceneFormatError(f"scene not found: {path}", hint="pass a scene dir or a .xml file")
-    from scenekit.convert import xml_to_scene
+    from scenekit.scene.from_xml import xml_to_scene
     from scenekit.scene.mitsuba_xml import read_mitsuba_xml
 
     xml_scene = read_mitsuba_xml(path)

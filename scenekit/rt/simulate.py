@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from scenekit import __version__
+from scenekit._version import __version__
 from scenekit.atomic import write_text_atomic
 from scenekit.dataset.h5 import Field, atomic_h5, file_sha256, set_attrs, write_fields
 from scenekit.dataset.manifest import MANIFEST, SCHEMA_VERSION, write_manifest

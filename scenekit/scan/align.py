@@ -129,7 +129,7 @@ class _LocalMap:
 
     def target(self, centre: F64) -> Any:
         """Map points near ``centre`` [m] facing it, as an Open3D cloud with normals and covariances."""
-        from scenekit.scan.o3d import import_open3d
+        from scenekit.o3d import import_open3d
 
         o3d = import_open3d()
         rel = centre - self.points
@@ -152,7 +152,7 @@ class _Prepared:
     covs: F64
 
     def cloud(self) -> Any:
-        from scenekit.scan.o3d import import_open3d
+        from scenekit.o3d import import_open3d
 
         o3d = import_open3d()
         c = make_cloud(self.points)
@@ -163,7 +163,7 @@ class _Prepared:
 
 def _prepare(pts: npt.NDArray[np.float32], voxel: float) -> _Prepared:
     """Voxel-downsample, estimate covariances once; normals point towards the sensor."""
-    from scenekit.scan.o3d import import_open3d
+    from scenekit.o3d import import_open3d
 
     o3d = import_open3d()
     cloud = make_cloud(pts, voxel)
@@ -328,7 +328,7 @@ def align_bundle(
     progress: Callable[[int, int], None] | None = None,
 ) -> Alignment:
     """Estimate the base pose of every scan (UKF + scan-to-map registration)."""
-    from scenekit.scan.o3d import import_open3d
+    from scenekit.o3d import import_open3d
 
     o3d = import_open3d()
     n = len(bundle.scans)

@@ -277,7 +277,7 @@ def read_cloud(path: Path, *, scan_index: int | None = None) -> Scan:
         raw = np.fromfile(path, dtype="<f4").reshape(-1, 4)
         points, intensity = raw[:, :3], raw[:, 3]
     elif suffix in (".ply", ".pcd"):
-        from scenekit.scan.o3d import import_open3d
+        from scenekit.o3d import import_open3d
 
         o3d = import_open3d()
         if path.stat().st_size == 0:
@@ -338,7 +338,7 @@ def write_cloud(path: Path, scan: Scan, *, dtype: str = "float32") -> None:
         np.savez_compressed(buf, **arrays)  # type: ignore[arg-type]
         path.write_bytes(buf.getvalue())
         return
-    from scenekit.scan.o3d import import_open3d
+    from scenekit.o3d import import_open3d
 
     o3d = import_open3d()
     cloud = o3d.t.geometry.PointCloud()

@@ -91,7 +91,7 @@ def poisson_clutter(
     Returns:
         The mesh and its simplification error, or None when Poisson gives no surface.
     """
-    from scenekit.scan.o3d import import_open3d
+    from scenekit.o3d import import_open3d
 
     o3d = import_open3d()
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))

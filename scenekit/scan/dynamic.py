@@ -146,7 +146,7 @@ def dynamic_points(
 
 def _normals(points: F64, radius_m: float) -> F64:
     """Unit surface normals (unoriented) of ``points`` from their neighbours within ``radius_m``."""
-    from scenekit.scan.o3d import import_open3d
+    from scenekit.o3d import import_open3d
 
     o3d = import_open3d()
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))

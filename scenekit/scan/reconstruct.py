@@ -75,7 +75,7 @@ def floor_levelling(points: F64, cfg: StructureConfig) -> F64 | None:
     degree; the floor of a building is level to far better than that. None when no floor
     plane within ``cfg.level_max_deg`` of horizontal is found in the lower half of the cloud.
     """
-    from scenekit.scan.o3d import import_open3d
+    from scenekit.o3d import import_open3d
 
     o3d = import_open3d()
     low = points[points[:, 2] < np.median(points[:, 2])]
@@ -109,7 +109,7 @@ def floor_levelling(points: F64, cfg: StructureConfig) -> F64 | None:
 
 def clean_cloud(cloud: GlobalCloud, cfg: CleanConfig) -> tuple[F64, F64]:
     """Voxel-average, then statistical outlier removal; returns (points, view origins) [m]."""
-    from scenekit.scan.o3d import import_open3d
+    from scenekit.o3d import import_open3d
 
     o3d = import_open3d()
     origins = cloud.origins[cloud.scan_id]
@@ -331,7 +331,7 @@ def reconstruct(
     into ``out`` next to ``scene.xml`` after the scene dir itself is in place. ``threads``
     caps Open3D's worker threads (None: all cores); the output bytes do not depend on it.
     """
-    from scenekit.scan.o3d import open3d_threads
+    from scenekit.o3d import open3d_threads
 
     with open3d_threads(threads):
         return _reconstruct(

@@ -26,7 +26,7 @@ class RegistrationResult:
 
 def make_cloud(points: npt.NDArray[np.floating], voxel: float | None = None) -> Any:
     """An Open3D legacy PointCloud of ``points`` [m], voxel-downsampled when ``voxel`` [m] is set."""
-    from scenekit.scan.o3d import import_open3d
+    from scenekit.o3d import import_open3d
 
     o3d = import_open3d()
     cloud = o3d.geometry.PointCloud(
@@ -62,7 +62,7 @@ def register(
     from neighbours within ``3 * voxel`` when missing. The ICP iterations run on one thread
     (:func:`serial_open3d`): bit-identical transforms whatever the thread count or load.
     """
-    from scenekit.scan.o3d import import_open3d, serial_open3d
+    from scenekit.o3d import import_open3d, serial_open3d
 
     o3d = import_open3d()
     reg = o3d.pipelines.registration

@@ -119,7 +119,7 @@ def ransac_plane(cloud: Any, distance_m: float, iterations: int) -> tuple[F64, I
     threads happen to run, so even a seeded run (``o3d.utility.random.seed``) picks another
     plane with another thread count or load. On one thread the seed decides alone.
     """
-    from scenekit.scan.o3d import serial_open3d
+    from scenekit.o3d import serial_open3d
 
     with serial_open3d():
         model, inliers = cloud.segment_plane(
@@ -132,7 +132,7 @@ def _ransac_planes(
     points: F64, cfg: StructureConfig
 ) -> list[tuple[F64, float, npt.NDArray[np.int64]]]:
     """Planes (unit normal, offset [m], inlier indices) found one after another, largest first."""
-    from scenekit.scan.o3d import import_open3d
+    from scenekit.o3d import import_open3d
 
     o3d = import_open3d()
     o3d.utility.random.seed(cfg.seed)
@@ -600,7 +600,7 @@ def _clutter_boxes(
     """DBSCAN clusters of the leftover points -> boxes aligned with the walls (``yaw`` [rad]),
     or (``cfg.clutter``) Poisson surfaces simplified to ``cfg.clutter_triangles``, with their
     simplification error (``hausdorff_m``, ``rms_m`` [m]) as the third item (None for boxes)."""
-    from scenekit.scan.o3d import import_open3d
+    from scenekit.o3d import import_open3d
 
     o3d = import_open3d()
     if len(points) < cfg.clutter_min_points:

@@ -15,7 +15,7 @@ from pathlib import Path
 from lxml import etree
 from pydantic import ValidationError
 
-from scenekit import __version__
+from scenekit._version import __version__
 from scenekit.atomic import atomic_dir
 from scenekit.confine import confined
 from scenekit.errors import OutputExistsError, SceneFormatError

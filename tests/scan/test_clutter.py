@@ -46,7 +46,7 @@ def test_poisson_cluster_simplified_with_error() -> None:
 
 def test_simplify_and_distance() -> None:
     # a closed 1 m cube subdivided to 3,072 triangles: decimating it moves (almost) nothing
-    from scenekit.scan.o3d import import_open3d
+    from scenekit.o3d import import_open3d
 
     o3d = import_open3d()
     cube = o3d.geometry.TriangleMesh.create_box(1.0, 1.0, 1.0).subdivide_midpoint(4)

@@ -49,7 +49,7 @@ def test_kinect_frame_with_missing_depth_is_rejected_clearly() -> None:
 
 def test_kinect_office_planes() -> None:
     """Floor and walls of the real office frame come out as planes (camera frame: y down)."""
-    from scenekit.scan.o3d import import_open3d
+    from scenekit.o3d import import_open3d
 
     o3d = import_open3d()
     d = _real("pcl_office")
