@@ -32,6 +32,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from scenekit.dataset.layout import MANIFEST
 from scenekit.errors import ConfigError, OutputExistsError, ScenekitError
 from scenekit.materials.checkers.base import CheckerConfig
 from scenekit.rt.config import SimulationConfig
@@ -753,8 +754,8 @@ def run(
         records.append(rec)
         emit(ProgressEvent(name, idx, n, "done", seconds=rec.seconds))
 
-    def off(name: str) -> None:
-        records.append(StageRecord(name, "off"))
+    def off(name: str, detail: dict[str, Any] | None = None) -> None:
+        records.append(StageRecord(name, "off", detail=detail or {}))
         emit(ProgressEvent(name, STAGES.index(name) + 1, n, "off"))
 
     def stepper(name: str) -> Callable[[str, int, int], None]:
@@ -878,7 +879,7 @@ def run(
     with stage(
         "simulate",
         _key("simulate", version, code_sha256("simulate"), keys["materials"], sim_sha),
-        dataset / "manifest.csv",
+        dataset / MANIFEST,
     ) as rec:
         if rec is not None:
             rec.detail = _simulate(
@@ -901,7 +902,7 @@ def run(
             rule_files,
             sim_sha,
         )
-        with stage("ground_truth", gt_key, gt_dataset / "manifest.csv") as rec:
+        with stage("ground_truth", gt_key, gt_dataset / MANIFEST) as rec:
             if rec is not None:
                 step = stepper("ground_truth")
                 gt_twin = gt_out / "scene"
@@ -936,8 +937,12 @@ def run(
                 rec.detail = {"metrics": result.metrics}
         fidelity = _read_json(fid_dir / "fidelity.json")
     else:
-        off("ground_truth")
-        off("fidelity")
+        from scenekit.report.ground_truth import fidelity_skip
+
+        skip = fidelity_skip(bundle, enabled=cfg.fidelity.enabled)
+        why = {"skipped": skip.to_json()} if skip else {}
+        off("ground_truth", why)
+        off("fidelity", why)
 
     # 7. report
     report_html: Path | None = None

@@ -10,10 +10,10 @@ from pathlib import Path
 from typing import Any
 
 from scenekit.atomic import write_text_atomic
+from scenekit.dataset.layout import MANIFEST
 
 __all__ = ["MANIFEST", "MANIFEST_COLUMNS", "SCHEMA_VERSION", "read_manifest", "write_manifest"]
 
-MANIFEST = "manifest.csv"
 SCHEMA_VERSION = 1
 
 MANIFEST_COLUMNS: tuple[str, ...] = (

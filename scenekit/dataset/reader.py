@@ -13,12 +13,12 @@ import numpy.typing as npt
 
 from scenekit.confine import confined
 from scenekit.dataset.h5 import file_sha256
+from scenekit.dataset.layout import CHANNELS
 from scenekit.dataset.manifest import MANIFEST, read_manifest
 from scenekit.errors import SceneFormatError
 
 __all__ = ["Dataset", "RadioMap", "Sample", "open_run"]
 
-CHANNELS = "channels.h5"
 SENSORS = "sensors.h5"  # scenekit.rt.sensors.SENSORS_H5
 
 # shard dataset -> (sample key, how to slice it with (j = rx in shard, t = tx))

@@ -9,22 +9,12 @@ suppressions and to order findings.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import StrEnum
 from pathlib import Path
 from typing import Literal
 
+from scenekit.lint.severity import Severity
 
-class Severity(StrEnum):
-    """How bad a finding is; SARIF's vocabulary (``none`` means off)."""
-
-    ERROR = "error"
-    WARNING = "warning"
-    NOTE = "note"
-
-    @property
-    def rank(self) -> int:
-        """2 for error, 1 for warning, 0 for note."""
-        return {"error": 2, "warning": 1, "note": 0}[self.value]
+__all__ = ["Edit", "Finding", "Fix", "Position", "Severity"]
 
 
 @dataclass(frozen=True)

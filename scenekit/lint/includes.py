@@ -18,6 +18,7 @@ from lxml import etree
 
 from scenekit.lint.context import Context, Doc
 from scenekit.lint.locator import Locator
+from scenekit.lint.parse import parse_findings, too_deep
 from scenekit.scene.xmlsafe import MAX_XML_BYTES
 
 MAX_INCLUDE_DEPTH = 15
@@ -88,7 +89,6 @@ def _splice(ctx: Context) -> None:
 def included_files(path: Path, data: bytes) -> list[Path]:
     """Files ``path`` includes, directly or not (best effort, for folder scans: a file
     another scene includes is linted only as part of that scene)."""
-    from scenekit.lint.engine import parse_findings
 
     found: list[Path] = []
     seen = {os.path.realpath(path)}
@@ -127,7 +127,6 @@ def _resolve(raw: str, here: Path, scene_dir: Path) -> Path | None:
 
 
 def _load(ctx: Context, elem: etree._Element, doc: Doc, stack: tuple[str, ...]) -> Doc | None:
-    from scenekit.lint.engine import parse_findings
     from scenekit.lint.rules_mesh import inside
 
     raw = ctx.value(elem, "filename")
@@ -192,8 +191,6 @@ def _load(ctx: Context, elem: etree._Element, doc: Doc, stack: tuple[str, ...]) 
     ctx.findings.extend(early)  # SK001-SK003, at the fragment's own file and line
     if root is None:
         return None
-    from scenekit.lint.engine import too_deep
-
     locator = Locator(data)
     if too_deep(root):
         ctx.report(

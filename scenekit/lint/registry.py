@@ -13,7 +13,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Literal
 
-from scenekit.lint.findings import Severity
+from scenekit.lint.severity import Severity
 
 FAMILIES: dict[str, str] = {
     "SK0": "XML and structure",

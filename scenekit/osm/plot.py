@@ -3,13 +3,24 @@
 from __future__ import annotations
 
 import io
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    from scenekit.osm.scene import OsmScene
+from collections.abc import Mapping, Sequence
+from typing import Any, Protocol
 
 
-def footprint_png_bytes(result: OsmScene, *, dpi: int = 110) -> bytes:
+class Drawable(Protocol):
+    """What the plot reads of an :class:`scenekit.osm.scene.OsmScene` (no import: no cycle)."""
+
+    @property
+    def report(self) -> Any: ...
+    @property
+    def area(self) -> Any: ...
+    @property
+    def roads(self) -> Mapping[str, Any]: ...
+    @property
+    def footprints(self) -> Sequence[Any]: ...
+
+
+def footprint_png_bytes(result: Drawable, *, dpi: int = 110) -> bytes:
     """A PNG (bytes) of ``result``'s footprint map in the local frame [m], Agg backend."""
     import matplotlib
 

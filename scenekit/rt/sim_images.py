@@ -37,7 +37,7 @@ def _frames(
     """Per-sample receiver, gain and path polylines (tx -> bounces -> rx), read from the shards."""
     import h5py
 
-    from scenekit.rt.simulate import shard_name
+    from scenekit.dataset.layout import shard_name
 
     wanted = set(int(i) for i in rx_idx)
     frames: dict[int, TrajectoryFrame] = {}

@@ -32,6 +32,7 @@ import numpy as np
 from scenekit._version import __version__
 from scenekit.atomic import write_text_atomic
 from scenekit.dataset.h5 import Field, atomic_h5, file_sha256, set_attrs, write_fields
+from scenekit.dataset.layout import CHANNELS, IMAGES_DIR, SHARD_DIR, shard_name
 from scenekit.dataset.manifest import MANIFEST, SCHEMA_VERSION, write_manifest
 from scenekit.dataset.stats import Codebook, dft_codebook, file_codebook, grid_codebook
 from scenekit.errors import ConfigError, OutputExistsError
@@ -56,8 +57,6 @@ from scenekit.rt.sim_scene import (
 __all__ = ["RUN_JSON", "SimulationResult", "simulate"]
 
 RUN_JSON = "run.json"
-CHANNELS = "channels.h5"
-SHARD_DIR = "shards"
 
 Progress = Callable[[str, int, int], None]
 
@@ -77,11 +76,6 @@ class SimulationResult:
     radio_maps: tuple[str, ...]
     images: tuple[Path, ...]
     seconds: float
-
-
-def shard_name(k: int) -> str:
-    """Relative POSIX path of shard ``k``."""
-    return f"{SHARD_DIR}/samples-{k:05d}.h5"
 
 
 def _run_identity(cfg: SimulationConfig, src: SceneSource, n_rx: int) -> dict[str, Any]:
@@ -136,7 +130,7 @@ def _prepare_run_dir(out: Path, ident: dict[str, Any], resume: bool, overwrite: 
     with contextlib.suppress(FileNotFoundError):
         (out / MANIFEST).unlink()
     # Temp files of a killed run are garbage (finished files were renamed into place).
-    for folder in (out, out / SHARD_DIR, out / "images"):
+    for folder in (out, out / SHARD_DIR, out / IMAGES_DIR):
         for junk in folder.glob(".*.tmp*") if folder.is_dir() else ():
             with contextlib.suppress(FileNotFoundError):
                 junk.unlink()

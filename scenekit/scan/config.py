@@ -201,7 +201,7 @@ class PlausibilityConfig(_Section):
 
 
 def _known_check(code: str) -> str:
-    from scenekit.scan.plausibility import CHECKS
+    from scenekit.scan.checks import CHECKS
 
     if code not in CHECKS:
         raise ValueError(f"unknown check {code!r} (known: {', '.join(CHECKS)})")

@@ -11,10 +11,10 @@ before it simulates; ``warning`` is reported) and a one-line explanation with th
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from typing import Literal
 
 import numpy as np
 
+from scenekit.scan.checks import CHECKS, Check, Level
 from scenekit.scan.config import PlausibilityConfig
 from scenekit.scan.geometry import F64, mesh_area
 from scenekit.scan.structure import Structure
@@ -27,34 +27,6 @@ __all__ = [
     "errors_of",
     "no_storey_reason",
 ]
-
-Level = Literal["error", "warning"]
-
-
-@dataclass(frozen=True)
-class Check:
-    """One plausibility check: its code, default level and what it means."""
-
-    code: str
-    level: Level
-    title: str
-
-
-CHECKS: dict[str, Check] = {
-    c.code: c
-    for c in (
-        Check("RC001", "error", "ceiling below the sensor path"),
-        Check("RC002", "error", "ceiling below the observed wall tops"),
-        Check("RC003", "warning", "ceiling inferred, not observed"),
-        Check("RC004", "error", "no walls found"),
-        Check("RC005", "error", "floor does not cover the sensor path"),
-        Check("RC006", "warning", "little of the cloud explained by structure"),
-        Check("RC007", "warning", "furniture object larger than a quarter of the floor"),
-        Check("RC008", "warning", "no window or door found in any wall"),
-        Check("RC009", "warning", "implausible storey height"),
-        Check("RC010", "error", "no storey structure: outdoor or airborne capture, or one object"),
-    )
-}
 
 
 @dataclass(frozen=True)

@@ -91,7 +91,10 @@ def test_huge_text_node(tmp_path: Path) -> None:
 
 
 def test_file_over_the_size_cap(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from scenekit.lint import parse
+
     monkeypatch.setattr(engine, "MAX_XML_BYTES", 1 << 20)
+    monkeypatch.setattr(parse, "MAX_XML_BYTES", 1 << 20)
     p = tmp_path / "big.xml"
     with p.open("wb") as fh:
         fh.write(b'<scene version="2.1.0">')
