@@ -83,18 +83,7 @@ def parse_findings(data: bytes, path: Path) -> tuple[etree._Element | None, list
         ]
     doctype = _prolog_doctype(data)
     if doctype is not None:
-        pos = _offset_position(data, doctype)
-        return None, [
-            Finding(
-                "SK002",
-                "the file declares a DOCTYPE; scenekit refuses DTDs and entities (delete the "
-                "DOCTYPE and write values out)",
-                path,
-                pos,
-                pos,
-                doctype,
-            )
-        ]
+        return None, [_doctype(data, path, doctype)]
     try:
         root = etree.fromstring(data, make_parser())
     except etree.XMLSyntaxError as exc:
@@ -108,19 +97,7 @@ def parse_findings(data: bytes, path: Path) -> tuple[etree._Element | None, list
     tree = root.getroottree()
     docinfo = tree.docinfo
     if docinfo.doctype or docinfo.internalDTD is not None:
-        off = data.find(b"<!DOCTYPE")
-        pos = _offset_position(data, max(off, 0))
-        return None, [
-            Finding(
-                "SK002",
-                "the file declares a DOCTYPE; scenekit refuses DTDs and entities (delete the "
-                "DOCTYPE and write values out)",
-                path,
-                pos,
-                pos,
-                max(off, 0),
-            )
-        ]
+        return None, [_doctype(data, path, max(data.find(b"<!DOCTYPE"), 0))]
     for node in root.iter(etree.Entity):
         return None, [
             finding(
@@ -131,6 +108,19 @@ def parse_findings(data: bytes, path: Path) -> tuple[etree._Element | None, list
             )
         ]
     return root, []
+
+
+def _doctype(data: bytes, path: Path, offset: int) -> Finding:
+    pos = _offset_position(data, offset)
+    return Finding(
+        "SK002",
+        "the file declares a DOCTYPE; scenekit refuses DTDs and entities (delete the "
+        "DOCTYPE and write values out)",
+        path,
+        pos,
+        pos,
+        offset,
+    )
 
 
 _PROLOG_ITEM = re.compile(rb"\s+|<\?.*?\?>|<!--.*?-->", re.S)
