@@ -49,9 +49,9 @@ def _root(
 
 
 def _register_all() -> None:
-    from scenekit.cli import convert, doctor, lint, materials, osm, run, scan, simulate
+    from scenekit.cli import convert, doctor, export, lint, materials, osm, run, scan, simulate
 
-    for module in (run, scan, convert, materials, lint, simulate, osm, doctor):
+    for module in (run, scan, convert, materials, lint, simulate, export, osm, doctor):
         module.register(app)
 
 
