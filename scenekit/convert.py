@@ -6,14 +6,14 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from scenekit.errors import FrequencyError, MaterialError
 from scenekit.materials.itu import DEFAULT_FREQUENCY_HZ, ItuTable, load_itu_table
+from scenekit.materials.validity import check_scene_materials
 from scenekit.scene.from_xml import xml_to_scene
 from scenekit.scene.mitsuba_xml import read_mitsuba_xml
 from scenekit.scene.model import RadioMaterialSpec, Scene
 from scenekit.scene.scenedir import write_scene_dir
 
-__all__ = ["ConvertReport", "check_materials", "convert_xml"]
+__all__ = ["ConvertReport", "convert_xml"]
 
 
 @dataclass
@@ -23,53 +23,6 @@ class ConvertReport:
     scene: Scene
     out: Path
     changes: list[str] = field(default_factory=list)
-
-
-def check_materials(
-    scene: Scene,
-    table: ItuTable,
-    frequency_hz: float,
-    source: Path | None = None,
-    lines: Mapping[str, int] | None = None,
-) -> None:
-    """Every ITU material must exist and be defined at ``frequency_hz`` and at load time.
-
-    ``lines`` maps object names to the XML line that defines their material, for errors.
-    """
-    lines = lines or {}
-    checks = (
-        [frequency_hz]
-        if frequency_hz == DEFAULT_FREQUENCY_HZ
-        else [frequency_hz, DEFAULT_FREQUENCY_HZ]
-    )
-    for obj in scene.objects:
-        spec = obj.material
-        if spec is None or spec.kind != "itu":
-            continue
-        try:
-            mat = table.get(spec.itu_type or "")
-        except MaterialError as exc:  # add where it was found; keep the did-you-mean
-            raise MaterialError(
-                f'object "{obj.name}": {exc.message}',
-                path=source,
-                line=lines.get(obj.name),
-                hint=exc.hint,
-            ) from None
-        for f in checks:
-            if not mat.is_defined_at(f):
-                at_load = f == DEFAULT_FREQUENCY_HZ and f != frequency_hz
-                raise FrequencyError(
-                    f'object "{obj.name}": ITU material "{mat.name}" is not defined at '
-                    f"{f / 1e9:g} GHz (valid: {mat.describe_bands()})"
-                    + (
-                        " and Sionna RT 2.2 evaluates materials at 3.5 GHz when it loads XML"
-                        if at_load
-                        else ""
-                    ),
-                    path=source,
-                    line=lines.get(obj.name),
-                    hint="pick a material valid at that frequency, or a custom radio-material",
-                )
 
 
 def convert_xml(
@@ -93,7 +46,14 @@ def convert_xml(
     xml = read_mitsuba_xml(src, params, copy_external=copy_external)
     scene, meshes, changes = xml_to_scene(xml, default_material)
     lines = {s.name: s.material.line for s in xml.shapes if s.material is not None}
-    check_materials(scene, table or load_itu_table(), frequency_hz, Path(src), lines)
+    check_scene_materials(
+        scene,
+        table or load_itu_table(),
+        frequency_hz,
+        source=Path(src),
+        lines=lines,
+        require_material=False,
+    )
     total, done = len(scene.objects), [0]
 
     def step() -> None:

@@ -90,10 +90,10 @@ GOOD_CHANGES = {"obj_17": "obj", "obj_18": "obj", INJECTION: INJ_STEM}
 
 def assert_clean(out: Path, rt: ModuleType) -> None:
     """No lint findings; Sionna RT loads it and every material is defined at F_HZ."""
-    from scenekit.convert import check_materials
     from scenekit.lint.engine import lint_file
     from scenekit.lint.runconfig import CliOverrides, build_run
     from scenekit.materials.itu import load_itu_table
+    from scenekit.materials.validity import check_scene_materials
 
     xml = out / "scene.xml"
     run, _ = build_run([xml], None, CliOverrides(frequency_hz=F_HZ))
@@ -101,7 +101,7 @@ def assert_clean(out: Path, rt: ModuleType) -> None:
     assert result is not None
     assert [(f.code, f.message) for f in result.findings] == []
     scene = read_scene_dir(out)
-    check_materials(scene, load_itu_table(), F_HZ)
+    check_scene_materials(scene, load_itu_table(), F_HZ)
     loaded = rt.load_scene(str(xml), merge_shapes=False)
     loaded.frequency = F_HZ
     assert sorted(loaded.objects) == sorted(scene.names())

@@ -124,32 +124,19 @@ def assign_cmd(
 
     Example: scenekit materials assign scenes/office -o scenes/office --force -f 28GHz
     """
-    from scenekit.convert import check_materials
-    from scenekit.materials.assign import assign_materials
-    from scenekit.materials.itu import load_itu_table
-    from scenekit.materials.rules import load_naming_rules
-    from scenekit.scene.from_xml import load_scene_input
-    from scenekit.scene.scenedir import write_scene_dir
+    from scenekit.materials.assign import assign_scene_dir
 
     f_hz = parse_frequency(frequency)
     console = err_console()
     try:
-        table = load_itu_table()
-        naming = load_naming_rules(rules or [])
-        scene, meshes = load_scene_input(scene_path)
-        result = assign_materials(
-            scene, naming, table, f_hz, force=force, only_unassigned=only_unassigned
+        result = assign_scene_dir(
+            scene_path,
+            out,
+            rules=list(rules or []),
+            frequency_hz=f_hz,
+            force=force,
+            only_unassigned=only_unassigned,
         )
-        still = [o.name for o in result.scene.objects if o.material is None]
-        if still:
-            raise ScenekitError(
-                f"{len(still)} objects still have no material: {', '.join(still[:8])}",
-                path=scene_path,
-                hint="add a rule for them with --rules FILE",
-            )
-        check_materials(result.scene, table, f_hz, scene_path)
-        same_place = out.resolve() == scene_path.resolve()
-        write_scene_dir(result.scene, meshes, out, overwrite=force or same_place)
     except ScenekitError as exc:
         raise fail(exc) from None
     for name, rule_id, label in result.assigned:

@@ -137,7 +137,6 @@ def check_cmd(
     --base-url http://127.0.0.1:11434/v1 --model qwen2.5:7b --apply -o scenes/office
     """
     from scenekit.atomic import write_text_atomic
-    from scenekit.convert import check_materials
     from scenekit.materials.checkers.cache import AnswerCache, default_cache_dir
     from scenekit.materials.checkers.classes import mesh_loader
     from scenekit.materials.checkers.config import load_checker_config
@@ -146,6 +145,7 @@ def check_cmd(
     from scenekit.materials.checkers.review import apply_review, report_rows, review_scene
     from scenekit.materials.itu import load_itu_table
     from scenekit.materials.rules import load_naming_rules
+    from scenekit.materials.validity import check_scene_materials
     from scenekit.scene.from_xml import load_scene_input
     from scenekit.scene.scenedir import write_scene_dir
 
@@ -187,7 +187,7 @@ def check_cmd(
             )
         new_scene = apply_review(scene, review, override=override) if apply else scene
         if apply and out is not None:
-            check_materials(new_scene, table, f_hz, scene_path)
+            check_scene_materials(new_scene, table, f_hz, source=scene_path)
             same_place = out.resolve() == scene_path.resolve()
             changed = new_scene != scene
             if changed or not same_place:

@@ -8,8 +8,7 @@ compares in float32, which :meth:`ItuMaterial.is_defined_at` reproduces exactly.
 from __future__ import annotations
 
 from scenekit.lint.context import Context, Material
-
-LOAD_FREQUENCY_HZ = 3.5e9
+from scenekit.materials.itu import DEFAULT_FREQUENCY_HZ
 
 
 def _ghz(f_hz: float) -> str:
@@ -35,7 +34,7 @@ def check(ctx: Context) -> None:
             continue
         itu = table.get(m.itu_type)
         elem, attr = (m.itu_type_elem, "value") if m.itu_type_elem is not None else (m.elem, "id")
-        if not itu.is_defined_at(LOAD_FREQUENCY_HZ):
+        if not itu.is_defined_at(DEFAULT_FREQUENCY_HZ):
             ctx.report(
                 "SK201",
                 elem,
@@ -45,7 +44,7 @@ def check(ctx: Context) -> None:
                 attr=attr,
             )
             continue
-        if freq is not None and freq != LOAD_FREQUENCY_HZ and not itu.is_defined_at(freq):
+        if freq is not None and freq != DEFAULT_FREQUENCY_HZ and not itu.is_defined_at(freq):
             ctx.report("SK202", elem, _message(m.itu_type, freq, itu), attr=attr)
         if band is not None:
             lo, hi = band

@@ -129,3 +129,43 @@ def assign_materials(
         objects.append(new)
     result.scene = scene.model_copy(update={"objects": tuple(objects)})
     return result
+
+
+def assign_scene_dir(
+    src: Path,
+    out: Path,
+    *,
+    rules: list[Path] | None = None,
+    frequency_hz: float = 3.5e9,
+    force: bool = False,
+    only_unassigned: bool = False,
+) -> AssignResult:
+    """The ``materials assign`` use case: read ``src`` (a scene dir or Mitsuba XML), assign by
+    naming rules (``rules`` files first, then the defaults) at ``frequency_hz`` [Hz], check
+    every material (:func:`scenekit.materials.validity.check_scene_materials`) and write the
+    scene dir ``out`` (all or nothing; ``out`` may be ``src``). Raises before writing when an
+    object is left without a material."""
+    from scenekit.errors import ScenekitError
+    from scenekit.materials.itu import load_itu_table
+    from scenekit.materials.rules import load_naming_rules
+    from scenekit.materials.validity import check_scene_materials
+    from scenekit.scene.from_xml import load_scene_input
+    from scenekit.scene.scenedir import write_scene_dir
+
+    table = load_itu_table()
+    naming = load_naming_rules(list(rules or []), table=table)
+    scene, meshes = load_scene_input(src)
+    result = assign_materials(
+        scene, naming, table, frequency_hz, force=force, only_unassigned=only_unassigned
+    )
+    still = [o.name for o in result.scene.objects if o.material is None]
+    if still:
+        raise ScenekitError(
+            f"{len(still)} objects still have no material: {', '.join(still[:8])}",
+            path=src,
+            hint="add a rule for them with --rules FILE",
+        )
+    check_scene_materials(result.scene, table, frequency_hz, source=src)
+    same_place = Path(out).resolve() == Path(src).resolve()
+    write_scene_dir(result.scene, meshes, out, overwrite=force or same_place)
+    return result

@@ -11,8 +11,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from scenekit.errors import FrequencyError, MaterialError, SceneFormatError
-from scenekit.materials.itu import DEFAULT_FREQUENCY_HZ, ItuTable
+from scenekit.errors import SceneFormatError
+from scenekit.materials.validity import check_scene_materials
 from scenekit.rt.backend import import_mitsuba, import_sionna_rt
 from scenekit.rt.config import AntennaArrayConfig, SimulationConfig
 from scenekit.scene.model import Scene
@@ -73,48 +73,6 @@ def resolve_scene(path: Path) -> SceneSource:
     model, _, _ = xml_to_scene(xml_scene, allow_unassigned=True)
     files = [path, *(s.mesh_path for s in xml_scene.shapes if s.mesh_path is not None)]
     return SceneSource(path, model, _hash_files(path.parent, files), tuple(files))
-
-
-def check_scene_materials(model: Scene, table: ItuTable, frequency_hz: float) -> None:
-    """Every object has a radio material, and every ITU material is defined at the carrier.
-
-    One error lists every undefined material with its objects and valid bands, so the user
-    does not discover them one Sionna ValueError at a time. Also checks 3.5 GHz, where Sionna
-    evaluates the materials while loading the XML.
-    """
-    missing = [o.name for o in model.objects if o.material is None]
-    if missing:
-        raise MaterialError(
-            f"{len(missing)} objects have no radio material: {', '.join(missing[:5])}"
-            + (" ..." if len(missing) > 5 else ""),
-            hint="run `scenekit materials assign` on the scene dir first",
-        )
-    by_material: dict[str, list[str]] = {}
-    for obj in model.objects:
-        spec = obj.material
-        if spec is None or spec.kind != "itu":
-            continue
-        table.get(spec.itu_type or "")  # unknown names: MaterialError with a did-you-mean
-        by_material.setdefault(spec.itu_type or "", []).append(obj.name)
-    for f_hz, when in ((frequency_hz, "the carrier"), (DEFAULT_FREQUENCY_HZ, "load time")):
-        bad = [m for m in by_material if not table.get(m).is_defined_at(f_hz)]
-        if not bad:
-            continue
-        parts = []
-        for name in bad:
-            objs = by_material[name]
-            shown = ", ".join(objs[:3]) + (f" +{len(objs) - 3} more" if len(objs) > 3 else "")
-            parts.append(f'"{name}" (objects {shown}; valid {table.get(name).describe_bands()})')
-        extra = (
-            " Sionna RT 2.2 evaluates ITU materials at 3.5 GHz when it loads XML"
-            if when == "load time"
-            else ""
-        )
-        raise FrequencyError(
-            f"ITU materials undefined at {f_hz / 1e9:g} GHz ({when}): " + "; ".join(parts) + extra,
-            hint="change frequency_hz, or reassign those objects "
-            "(`scenekit materials assign --force`) or give them a custom radio-material",
-        )
 
 
 def make_array(rt: Any, cfg: AntennaArrayConfig) -> Any:
