@@ -37,7 +37,7 @@ from scenekit.errors import ConfigError, OutputExistsError, ScenekitError
 from scenekit.materials.checkers.base import CheckerConfig
 from scenekit.rt.config import SimulationConfig
 from scenekit.scan.config import ReconstructConfig
-from scenekit.tomlfile import load_config_mapping
+from scenekit.tomlfile import key_path, load_config_mapping
 
 __all__ = [
     "STAGES",
@@ -183,6 +183,14 @@ def _known(model: type[BaseModel], loc: tuple[Any, ...]) -> list[str]:
     return list(fields) if fields else []
 
 
+def _is_dir(path: Path) -> bool:
+    """``path.is_dir()``, False (left to the loader to report) where the OS refuses the name."""
+    try:
+        return path.is_dir()
+    except OSError:
+        return False
+
+
 def parse_pipeline_config(data: Mapping[str, Any], base: Path | None = None) -> PipelineConfig:
     """Validate a pipeline config mapping; ``base`` resolves relative file references.
 
@@ -199,6 +207,12 @@ def parse_pipeline_config(data: Mapping[str, Any], base: Path | None = None) -> 
         ref = doc.get(key)
         if isinstance(ref, str):
             path = Path(ref) if Path(ref).is_absolute() else base / ref
+            if _is_dir(path):
+                raise ConfigError(
+                    f"{key} = {json.dumps(ref)} names a folder, not a config file",
+                    path=source,
+                    hint=f"give the path of a {key} TOML file, or a [{key}] table",
+                )
             doc[key] = loader(path)
     mats = doc.get("materials")
     if isinstance(mats, dict) and isinstance(mats.get("rules"), list):
@@ -212,7 +226,7 @@ def parse_pipeline_config(data: Mapping[str, Any], base: Path | None = None) -> 
     except ValidationError as exc:
         err = exc.errors()[0]
         loc = tuple(err.get("loc", ()))
-        where = ".".join(str(p) for p in loc) or "(root)"
+        where = key_path(loc) or "(root)"
         hint = None
         if err["type"] == "extra_forbidden":
             close = difflib.get_close_matches(str(loc[-1]), _known(PipelineConfig, loc), n=1)

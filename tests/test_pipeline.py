@@ -201,18 +201,41 @@ def test_receivers_inside_furniture_are_dropped() -> None:
     assert _devices_config(off, [gt]) == (off.simulate, [])
 
 
-def test_bundle_without_ground_truth_skips_fidelity(tmp_path: Path) -> None:
+def test_bundle_without_ground_truth_scene_skips_fidelity(tmp_path: Path) -> None:
     import shutil
 
+    from scenekit.cli.run import register
+
+    # ground_truth/ keeps its poses, mesh and building but loses the scene fidelity simulates
+    src = tiny_run().bundle
     bundle = tmp_path / "bundle"
-    shutil.copytree(tiny_run().bundle, bundle, ignore=shutil.ignore_patterns("ground_truth"))
-    res = run(bundle, TINY_CONFIG, tmp_path / "run")
-    status = {s.name: s.status for s in res.stages}
+    shutil.copytree(
+        src,
+        bundle,
+        ignore=lambda d, names: ["scene"] if Path(d) == src / "ground_truth" else [],
+    )
+    (tmp_path / "pipeline.json").write_text(json.dumps(TINY_CONFIG))
+    app = typer.Typer()
+    register(app)
+
+    @app.callback()
+    def _root() -> None:
+        """test app"""
+
+    args = ["run", str(bundle), "-c", str(tmp_path / "pipeline.json"), "-o", str(tmp_path / "run")]
+    res = CliRunner().invoke(app, [*args, "--json"])
+    assert res.exit_code == 0, res.output
+    summary = json.loads(res.stdout[res.stdout.index("{") :])
+    status = {k: v["status"] for k, v in summary["stages"].items()}
     assert status["ground_truth"] == "off" and status["fidelity"] == "off"
     assert status["simulate"] == "ran" and status["report"] == "ran"
-    assert res.fidelity is None
+    assert summary["fidelity"] is None
+    assert summary["fidelity_skipped"]["missing"] == ["ground_truth/scene/scene.json"]
+    # the console says what was found, what is missing and where the format is documented
+    assert "fidelity skipped: ground truth incomplete" in res.stderr
+    assert "ground_truth/poses.csv" in res.stderr and "docs/bundle-format.md" in res.stderr
     text = (tmp_path / "run" / "report.html").read_text()
-    assert "no ground truth in the bundle" in text
+    assert "ground_truth/scene/scene.json" in text and 'id="fidelity-skipped"' in text
 
 
 def test_optional_checker_reviews_the_twin(

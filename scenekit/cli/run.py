@@ -98,6 +98,7 @@ def _summary(res: PipelineResult) -> dict[str, object]:
             s.name: {"status": s.status, "seconds": round(s.seconds, 3)} for s in res.stages
         },
         "fidelity": (res.fidelity or {}).get("metrics"),
+        "fidelity_skipped": res.stage("fidelity").detail.get("skipped"),
         "plausibility": res.plausibility,
         "seconds": round(res.seconds, 3),
     }
@@ -177,6 +178,10 @@ def run_command(
         console.print(
             f"[yellow]{pf['level']} {pf['code']} {pf['title']}:[/] {escape(pf['message'])}"
         )
+    skipped = res.stage("fidelity").detail.get("skipped")
+    if skipped:
+        console.print(f"[yellow]fidelity skipped:[/] {escape(skipped['reason'])}")
+        console.print(f"  how to provide it: {escape(skipped['hint'])}")
     summary = _summary(res)
     if json_out:
         sys.stdout.write(json.dumps(summary, indent=2) + "\n")

@@ -13,8 +13,11 @@ import json
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from scenekit._version import __version__
+
 if TYPE_CHECKING:
     from scenekit.pipeline import PipelineConfig
+    from scenekit.report.ground_truth import FidelitySkip
 
 __all__ = ["build_report", "write_report"]
 
@@ -28,7 +31,10 @@ th{background:#f3f3f3}td.num{text-align:right;font-variant-numeric:tabular-nums}
 .figs{display:flex;flex-wrap:wrap;gap:1em}.figs figure{margin:0;max-width:100%}
 figure img{max-width:100%;border:1px solid #eee}figcaption{font-size:.85em;color:#555}
 .ok{color:#17702b;font-weight:600}.bad{color:#b00020;font-weight:600}.muted{color:#777}
+.warn{color:#8a5a00;font-weight:600}
 code{background:#f6f6f6;padding:0 .2em}
+.skip{border-left:4px solid #c08a00;background:#fff8e6;padding:.4em .8em;margin:.6em 0}
+.skip ul{margin:.2em 0 .2em 1.2em;padding:0}
 """
 
 
@@ -160,6 +166,136 @@ def _plan(scene_dir: Path, z_m: float) -> Any:
     return _plan_of(scene_dir, z_m)
 
 
+def _plausibility_section(findings: list[dict[str, Any]]) -> str:
+    """The failed plausibility checks (RC###) as the lint section shows its findings."""
+    errors = sum(f.get("level") == "error" for f in findings)
+    warnings = sum(f.get("level") == "warning" for f in findings)
+    cls = "bad" if errors else "warn"
+    return (
+        '<section id="plausibility"><h2>Reconstruction plausibility</h2>'
+        f'<p class="{cls}">{errors} errors, {warnings} warnings: the reconstruction failed '
+        f"{len(findings)} plausibility check(s); read the numbers below with that in mind "
+        "(<code>[reconstruct.plausibility]</code> sets their levels)</p>"
+        + _table(
+            [
+                [f.get("code", ""), f.get("level", ""), f.get("title", ""), f.get("message", "")]
+                for f in findings
+            ],
+            ["code", "severity", "check", "message"],
+        )
+        + "</section>"
+    )
+
+
+def _skip_section(skip: FidelitySkip) -> str:
+    """Why fidelity was skipped: what ``ground_truth/`` holds, what is missing, how to add it."""
+    items = "".join(f"<li><code>{_esc(x)}</code></li>" for x in skip.found)
+    found = (
+        f"<p>found in the bundle:</p><ul>{items}</ul>"
+        if skip.found
+        else "<p>found in the bundle: no <code>ground_truth/</code> folder</p>"
+    )
+    missing = ", ".join(f"<code>{_esc(m)}</code>" for m in skip.missing)
+    return (
+        '<div class="skip" id="fidelity-skipped">'
+        f'<p class="warn">fidelity skipped: {_esc(skip.reason)}</p>'
+        + found
+        + (f"<p>missing: {missing}</p>" if missing else "")
+        + f"<p>how to provide it: {_esc(skip.hint)}</p></div>"
+    )
+
+
+def _transmitters(config: PipelineConfig) -> list[tuple[str, tuple[float, float, float]]]:
+    return [
+        (t.name, (float(t.position_m[0]), float(t.position_m[1]), float(t.position_m[2])))
+        for t in config.simulate.transmitters
+    ]
+
+
+def _twin_section(out: Path, config: PipelineConfig) -> str:
+    """Cutaway (oblique, ceilings and nearest walls removed) and top view of the twin, with paths."""
+    from scenekit.report.twin_view import cutaway_png, load_twin, read_paths, top_view_png
+
+    parts = ['<section id="twin"><h2>The twin</h2>']
+    try:
+        objects = load_twin(out / "twin")
+    except Exception:  # an unreadable twin leaves the section empty, never the report
+        objects = []
+    if not objects:
+        parts.append('<p class="muted">no twin scene in the run folder</p></section>')
+        return "".join(parts)
+    paths = read_paths(out / "dataset", dict(_transmitters(config)))
+    parts.append(
+        f'<p class="muted">{len(objects)} objects coloured by ITU material; the strongest '
+        f"paths (up to 6 each) of {len(paths.picked_rx)} receivers from the first "
+        "transmitter, coloured by power</p>"
+    )
+    parts.append('<div class="figs">')
+    parts.append(
+        _img(
+            cutaway_png(objects, paths),
+            "cutaway from above: ceilings and the walls nearest the camera removed",
+            900,
+        )
+    )
+    parts.append(_img(top_view_png(objects, paths), "top view (orthographic)", 900))
+    parts.append("</div></section>")
+    return "".join(parts)
+
+
+def _radio_map_section(out: Path, config: PipelineConfig, plan: Any, gt_dataset: Path) -> str:
+    """Each radio map of the run per transmitter; fidelity runs add the GT map and the difference."""
+    from scenekit.report.radio_maps import radio_map_figures
+
+    gt = gt_dataset if (gt_dataset / "manifest.csv").is_file() else None
+    plan_gt = None
+    if gt is not None:
+        heights = [float(r.positions()[0, 2]) for r in config.simulate.receivers]
+        plan_gt = _plan(out / "ground_truth" / "scene", heights[0] if heights else 1.2)
+    figures = radio_map_figures(
+        out / "dataset",
+        gt,
+        transmitters=_transmitters(config),
+        plan_twin=plan,
+        plan_gt=plan_gt,
+        frequency_hz=config.simulate.frequency_hz,
+    )
+    parts = ['<section id="radio-maps"><h2>Radio maps</h2>']
+    if not figures:
+        parts.append('<p class="muted">the run computed no radio maps (simulate.radio_maps)</p>')
+    rows = []
+    for f in figures:
+        what = "twin | ground truth | difference" if f.stats is not None else "twin"
+        parts.append(_img(f.png, f"radio map {f.name} from {f.tx}: {what} (path gain [dB])"))
+        if f.stats is not None:
+            rows.append(
+                [
+                    f.name,
+                    f.tx,
+                    f.stats.cells,
+                    f.stats.rmse_db,
+                    f.stats.mean_db,
+                    f.stats.cells_one_run_only,
+                ]
+            )
+    if rows:
+        parts.append(
+            _table(
+                rows,
+                [
+                    "map",
+                    "tx",
+                    "cells (both)",
+                    "RMS twin - GT [dB]",
+                    "mean twin - GT [dB]",
+                    "cells with energy in one run only",
+                ],
+            )
+        )
+    parts.append("</section>")
+    return "".join(parts)
+
+
 def build_report(
     out: Path,
     *,
@@ -169,10 +305,12 @@ def build_report(
     cir_receivers: int = 4,
 ) -> tuple[str, dict[str, Any]]:
     """The HTML text and the JSON document of the run folder ``out``."""
+    from scenekit.report.ground_truth import fidelity_skip
     from scenekit.report.plots import beam_map_png, pdp_png
 
     out = Path(out)
     recon = _read_json(out / "reconstruct" / "report.json") or {}
+    plausibility = [f for f in recon.get("plausibility") or [] if isinstance(f, dict)]
     twin_scene = _read_json(out / "twin" / "scene.json")
     lint = _read_json(out / "lint.json") or {}
     fid = _read_json(out / "fidelity" / "fidelity.json")
@@ -184,13 +322,13 @@ def build_report(
     sim = config.simulate
     heights = [float(r.positions()[0, 2]) for r in sim.receivers]
     plan = _plan(out / "twin", heights[0] if heights else 1.2)
+    skip = None if fid else fidelity_skip(bundle, enabled=config.fidelity.enabled)
     now = dt.datetime.now(dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
-    import scenekit
 
     doc: dict[str, Any] = {
         "schema_version": 1,
         "created_utc": now,
-        "scenekit_version": scenekit.__version__,
+        "scenekit_version": __version__,
         "bundle": str(bundle),
         "run_dir": str(out),
         "timings_s": timings_s,
@@ -211,6 +349,8 @@ def build_report(
         "dropped_receivers": _read_json(out / "dropped_receivers.json") or [],
         "fidelity": (fid or {}).get("metrics"),
         "fidelity_targets": targets((fid or {}).get("metrics")) if fid else None,
+        "fidelity_skipped": skip.to_json() if skip else None,
+        "plausibility": plausibility,
         "provenance": provenance,
         "config": config.model_dump(mode="json"),
     }
@@ -221,8 +361,12 @@ def build_report(
         f"<title>scenekit run: {_esc(bundle.name)}</title><style>{CSS}</style></head><body>",
         f"<h1>scenekit digital twin: {_esc(bundle.name)}</h1>",
         f'<p class="muted">bundle <code>{_esc(bundle)}</code> &middot; run <code>{_esc(out)}</code>'
-        f" &middot; {now} &middot; scenekit {_esc(scenekit.__version__)}</p>",
+        f" &middot; {now} &middot; scenekit {_esc(__version__)}</p>",
     ]
+
+    # failed plausibility checks before anything else: they say whether to trust the rest
+    if plausibility:
+        parts.append(_plausibility_section(plausibility))
 
     # fidelity first: the question a twin user asks
     parts.append("<h2>Twin fidelity (twin vs ground truth)</h2>")
@@ -257,10 +401,12 @@ def build_report(
         parts.append(_img(_read_bytes(out / "fidelity" / "scatter.png"), "path gain per sample"))
         parts.append(_img(_read_bytes(out / "fidelity" / "error_map.png"), "error map"))
         parts.append("</div>")
-    else:
-        parts.append(
-            '<p class="muted">no ground truth in the bundle (or fidelity.enabled = false)</p>'
-        )
+    elif skip is not None:
+        parts.append(_skip_section(skip))
+
+    # the twin itself, then the radio maps it gives
+    parts.append(_twin_section(out, config))
+    parts.append(_radio_map_section(out, config, plan, gt_dataset))
 
     # reconstruction
     parts.append("<h2>Reconstruction</h2>")
@@ -269,8 +415,6 @@ def build_report(
     parts.append(
         _img(_read_bytes(out / "reconstruct" / "plan.png"), "plan view: twin, trajectory, GT", 640)
     )
-    for p in sorted((dataset / "images").glob("paths_*.png")):
-        parts.append(_img(_read_bytes(p), f"twin rendered with paths ({p.stem[6:]})", 640))
     parts.append("</div>")
     summary = {
         "points in": recon.get("points_in"),
@@ -373,12 +517,6 @@ def build_report(
             )
         )
     parts.append('<div class="figs">')
-    for p in sorted((dataset / "images").glob("radio_map_*.png")):
-        parts.append(_img(_read_bytes(p), f"twin: {p.stem}", 520))
-        gt = gt_dataset / "images" / p.name
-        if gt.is_file():
-            parts.append(_img(_read_bytes(gt), f"ground truth: {p.stem}", 520))
-    parts.append('</div><div class="figs">')
     if (dataset / "manifest.csv").is_file():
         parts.append(
             _img(pdp_png(dataset, cir_receivers), "CIR / power-delay profiles (twin)", 640)

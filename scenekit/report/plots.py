@@ -24,9 +24,11 @@ def _plt() -> Any:
     return plt
 
 
-def _png(fig: Any) -> bytes:
+def _png(fig: Any, dpi: int = 100) -> bytes:
+    """PNG bytes of ``fig`` at ``dpi``, without a Software tag (same drawing, same bytes)."""
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100, bbox_inches="tight")
+    # no Software tag: the bytes depend on the inputs and the drawing, not on the install
+    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight", metadata={"Software": None})
     return buf.getvalue()
 
 
