@@ -11,13 +11,25 @@ import datetime as dt
 import html
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 from scenekit._version import __version__
 
 if TYPE_CHECKING:
-    from scenekit.pipeline import PipelineConfig
     from scenekit.report.ground_truth import FidelitySkip
+    from scenekit.rt.config import SimulationConfig
+
+
+class PipelineConfig(Protocol):
+    """What the report reads of the run's :class:`scenekit.pipeline.PipelineConfig` (the
+    report sits below the pipeline and never imports it)."""
+
+    @property
+    def simulate(self) -> SimulationConfig: ...
+    @property
+    def fidelity(self) -> Any: ...
+    def model_dump(self, *, mode: Literal["json", "python"] | str = ...) -> dict[str, Any]: ...
+
 
 __all__ = ["build_report", "write_report"]
 
