@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import re
 import tomllib
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -95,3 +97,13 @@ def load_config_mapping(path: Path) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise ConfigError("the config must be a table/mapping at the top level", path=path)
     return data
+
+
+def key_path(loc: Iterable[object]) -> str:
+    """A validation error's location as ``a.b.0.c``; keys with control characters (a key
+    ``"\\r"`` in a hostile file) are quoted and escaped, so error messages stay one line."""
+    parts = []
+    for part in loc:
+        text = str(part)
+        parts.append(text if text.isprintable() and text else json.dumps(text))
+    return ".".join(parts)

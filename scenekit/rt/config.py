@@ -28,7 +28,7 @@ from pydantic import (
 
 from scenekit.errors import ConfigError
 from scenekit.rt.sensors_config import ObstaclesConfig, SensorsConfig
-from scenekit.tomlfile import load_config_mapping
+from scenekit.tomlfile import key_path, load_config_mapping
 
 __all__ = [
     "AntennaArrayConfig",
@@ -466,7 +466,7 @@ def _inner_model(ann: Any) -> Any:
 def _format_error(exc: ValidationError, source: str) -> ConfigError:
     err = exc.errors()[0]
     loc = tuple(err.get("loc", ()))
-    where = ".".join(str(p) for p in loc if not (isinstance(p, str) and p in _TAGS)) or "(root)"
+    where = key_path(p for p in loc if not (isinstance(p, str) and p in _TAGS)) or "(root)"
     hint = None
     if err["type"] == "extra_forbidden":
         key = str(loc[-1]) if loc else ""

@@ -118,7 +118,9 @@ def read_serialized(path: Path, shape_index: int = 0) -> tuple[Vertices, Faces]:
     data = path.read_bytes()
     if len(data) < 4 or struct.unpack_from("<H", data, 0)[0] != _SER_MAGIC:
         raise MeshError("not a Mitsuba .serialized file (bad magic)", path=path)
-    offsets = [0]
+    if shape_index < 0:
+        raise MeshError(f"shape_index {shape_index} is negative", path=path)
+    start = 0
     if shape_index > 0:  # the file ends with a table of mesh offsets and a count
         count = struct.unpack_from("<I", data, len(data) - 4)[0]
         if shape_index >= count:
@@ -126,8 +128,17 @@ def read_serialized(path: Path, shape_index: int = 0) -> tuple[Vertices, Faces]:
         version = struct.unpack_from("<H", data, 2)[0]
         width, code = (8, "<Q") if version >= 4 else (4, "<I")
         table = len(data) - 4 - count * width
-        offsets = [struct.unpack_from(code, data, table + i * width)[0] for i in range(count)]
-    start = offsets[shape_index if shape_index > 0 else 0]
+        if table < 4:
+            raise MeshError(
+                f"the table of {count} mesh offsets at the end does not fit in the file",
+                path=path,
+                hint="the file is truncated or holds one mesh: use shape_index 0",
+            )
+        start = struct.unpack_from(code, data, table + shape_index * width)[0]
+    if start > len(data) - 4:
+        raise MeshError(
+            f"mesh {shape_index}: offset {start} is past the end of the file", path=path
+        )
     magic, version = struct.unpack_from("<HH", data, start)
     if magic != _SER_MAGIC:
         raise MeshError(f"mesh {shape_index}: bad magic", path=path)
@@ -153,6 +164,8 @@ def read_serialized(path: Path, shape_index: int = 0) -> tuple[Vertices, Faces]:
         pos += 16
         real = np.float64 if flags & _DOUBLE else np.float32
         size = np.dtype(real).itemsize
+        if n_vert * 3 * size + n_tri * 3 * 4 > len(body) - pos:
+            raise ValueError(f"{n_vert} vertices and {n_tri} triangles do not fit")
         vertices = np.frombuffer(body, real, n_vert * 3, pos).reshape(-1, 3).astype(np.float32)
         pos += n_vert * 3 * size
         for flag, width in ((_HAS_NORMALS, 3), (_HAS_TEXCOORDS, 2), (_HAS_COLORS, 3)):

@@ -232,7 +232,7 @@ class _Reader:
             full = candidate.resolve()
         elif what == "include":  # Mitsuba: the including file's folder, then the scene's
             local = (self.file.parent / candidate).resolve()
-            full = local if local.is_file() else (self.folder / candidate).resolve()
+            full = local if _is_file(local) else (self.folder / candidate).resolve()
         else:
             full = (self.folder / candidate).resolve()
         if full.is_relative_to(self.folder):
@@ -342,6 +342,26 @@ class _Reader:
         )
 
     # -- transforms ---------------------------------------------------------------------
+    def xyz(
+        self, op: etree._Element, name: str = "value", *, broadcast: bool = False
+    ) -> list[float]:
+        """Three numbers from ``name`` (one is repeated when ``broadcast``)."""
+        v = self.vector(op, name)
+        if broadcast and len(v) == 1:
+            v = v * 3
+        if len(v) != 3:
+            raise self.err(
+                SceneFormatError,
+                f'<{op.tag}> {name}="{op.get(name)}" has {len(v)} numbers, not 3',
+                op,
+                hint=f'write {name}="x y z"',
+            )
+        return v
+
+    def scalar(self, op: etree._Element, name: str, default: float) -> float:
+        """An optional finite number attribute (``x``, ``y``, ``z``), ``default`` when absent."""
+        return default if op.get(name) is None else self.number(op, name)
+
     def transform(self, elem: etree._Element) -> Matrix:
         m = np.eye(4)
         for op in elem:
@@ -350,26 +370,26 @@ class _Reader:
             step = np.eye(4)
             if op.tag == "translate":
                 if op.get("value") is not None:
-                    v = self.vector(op)
+                    v = self.xyz(op)
                 else:
-                    v = [float(self.attr(op, k) or 0) for k in ("x", "y", "z")]
-                step[:3, 3] = v[:3]
+                    v = [self.scalar(op, k, 0.0) for k in ("x", "y", "z")]
+                step[:3, 3] = v
             elif op.tag == "scale":
                 if op.get("value") is not None:
-                    v = self.vector(op)
-                    v = v * 3 if len(v) == 1 else v
+                    v = self.xyz(op, broadcast=True)
                 else:
-                    v = [float(self.attr(op, k) or 1) for k in ("x", "y", "z")]
-                step[:3, :3] = np.diag(v[:3])
+                    v = [self.scalar(op, k, 1.0) for k in ("x", "y", "z")]
+                step[:3, :3] = np.diag(v)
             elif op.tag == "rotate":
                 if op.get("value") is not None:
-                    axis = np.array(self.vector(op)[:3])
+                    axis = np.array(self.xyz(op))
                 else:
-                    axis = np.array([float(self.attr(op, k) or 0) for k in ("x", "y", "z")])
+                    axis = np.array([self.scalar(op, k, 0.0) for k in ("x", "y", "z")])
                 angle = math.radians(self.number(op, "angle"))
-                n = float(np.linalg.norm(axis))
-                if n == 0:
-                    raise self.err(SceneFormatError, "rotate axis is zero", op)
+                with np.errstate(over="ignore"):
+                    n = float(np.linalg.norm(axis))
+                if not 0 < n < math.inf:
+                    raise self.err(SceneFormatError, "rotate axis is zero (or overflows)", op)
                 x, y, z = axis / n
                 c, s = math.cos(angle), math.sin(angle)
                 k = np.array([[0, -z, y], [z, 0, -x], [-y, x, 0]])
@@ -383,19 +403,45 @@ class _Reader:
                 else:
                     raise self.err(SceneFormatError, "matrix needs 9 or 16 values", op)
             elif op.tag == "lookat":
-                origin = np.array(self.vector(op, "origin")[:3])
-                target = np.array(self.vector(op, "target")[:3])
-                up = np.array(self.vector(op, "up")[:3]) if op.get("up") else np.array([0, 1.0, 0])
-                d = target - origin
-                d /= np.linalg.norm(d)
-                left = np.cross(up, d)
-                left /= np.linalg.norm(left)
-                new_up = np.cross(d, left)
-                step[:3, 0], step[:3, 1], step[:3, 2], step[:3, 3] = left, new_up, d, origin
+                step = self.lookat(op)
             else:
                 raise self.err(SceneFormatError, f"unknown transform <{op.tag}>", op)
-            m = step @ m
+            with np.errstate(over="ignore", invalid="ignore"):
+                m = step @ m
+            if not np.isfinite(m).all():
+                raise self.err(
+                    SceneFormatError,
+                    f"<{op.tag}> makes the transform overflow (numbers too large)",
+                    op,
+                    hint="use metres and scales of sensible size",
+                )
         return m
+
+    def lookat(self, op: etree._Element) -> Matrix:
+        """The camera-style frame of ``<lookat origin target up>``."""
+        origin = np.array(self.xyz(op, "origin"))
+        target = np.array(self.xyz(op, "target"))
+        up = np.array(self.xyz(op, "up")) if op.get("up") else np.array([0, 1.0, 0])
+        with np.errstate(over="ignore", invalid="ignore"):
+            d = target - origin
+            dn = float(np.linalg.norm(d))
+        if not 0 < dn < math.inf:
+            raise self.err(SceneFormatError, "lookat target is the origin (no view direction)", op)
+        d /= dn
+        with np.errstate(over="ignore", invalid="ignore"):
+            left = np.cross(up, d)
+            ln = float(np.linalg.norm(left))
+        if not ln > 1e-12 * max(1.0, float(np.linalg.norm(up))) or not math.isfinite(ln):
+            raise self.err(
+                SceneFormatError,
+                "lookat up is zero or parallel to the view direction",
+                op,
+                hint='give an up="x y z" that is not along target - origin',
+            )
+        left /= ln
+        step = np.eye(4)
+        step[:3, 0], step[:3, 1], step[:3, 2], step[:3, 3] = left, np.cross(d, left), d, origin
+        return step
 
     # -- shapes -------------------------------------------------------------------------
     def shape(self, elem: etree._Element, index: int) -> XmlShape:
@@ -424,7 +470,7 @@ class _Reader:
                 raise self.err(MeshError, f'shape "{name}" has no filename', elem)
             ref = self.req(props["filename"][1], "value")
             full = self.inside(ref, props["filename"][1], "mesh")
-            if not full.is_file():
+            if not _is_file(full):
                 raise self.err(
                     MeshError,
                     f'mesh file "{ref}" of shape "{name}" not found',
@@ -435,7 +481,15 @@ class _Reader:
                 raise self.err(MeshError, f'mesh "{ref}" is not .ply/.obj/.serialized', elem)
             shape.mesh_path, shape.mesh_ref = full, ref
             if "shape_index" in props:
-                shape.shape_index = int(self.number(props["shape_index"][1]))
+                index_elem = props["shape_index"][1]
+                value = self.number(index_elem)
+                if value < 0 or value != int(value):
+                    raise self.err(
+                        SceneFormatError,
+                        f'shape "{name}": shape_index {value:g} is not a whole number >= 0',
+                        index_elem,
+                    )
+                shape.shape_index = int(value)
         for child in elem:
             if not isinstance(child.tag, str):
                 continue
@@ -562,6 +616,14 @@ def read_mitsuba_xml(
     ``_Reader.inside``); off, any path leaving the folder is an :class:`UnsafeSceneError`.
     """
     return _Reader(Path(path), params or {}, copy_external).read()
+
+
+def _is_file(path: Path) -> bool:
+    """``path.is_file()``, False for names the OS refuses (too long, ...) rather than OSError."""
+    try:
+        return path.is_file()
+    except OSError:
+        return False
 
 
 def _own_mesh_file(path: Path) -> bool:

@@ -113,6 +113,11 @@ def read_header(data: bytes) -> Header:
             raise PlyError(f"unexpected header line {raw.strip()!r}")
     if fmt not in ("ascii", "binary_little_endian", "binary_big_endian"):
         raise PlyError(f"unknown PLY format {fmt!r}")
+    for el in elements:
+        names = [n for n, _ in el.props]
+        twice = next((n for n in names if names.count(n) > 1), None)
+        if twice is not None:
+            raise PlyError(f"element {el.name!r} has two properties named {twice!r}")
     return Header(fmt, elements, size)
 
 
@@ -135,6 +140,10 @@ def read_body(data: bytes, header: Header) -> MeshData:
             pos += nbytes
         elif all(isinstance(t, str) for _, t in el.props):
             dtype = np.dtype([(n, order + _TYPES[str(t)]) for n, t in el.props])
+            if dtype.itemsize == 0:  # no properties: records of no bytes, nothing to read
+                if el.name == "vertex":
+                    raise PlyError("vertex element has no x, y, z")
+                continue
             nbytes = dtype.itemsize * el.count
             if pos + nbytes > len(data):
                 raise PlyError(f"file is truncated in element {el.name!r}")
@@ -172,6 +181,8 @@ def _index_prop(el: Element) -> int:
     """Which list property holds the vertex indices (``vertex_indices``/``vertex_index``)."""
     lists = [k for k, (_, t) in enumerate(el.props) if not isinstance(t, str)]
     named = [k for k in lists if el.props[k][0] in ("vertex_indices", "vertex_index")]
+    if not lists:
+        raise PlyError(f"element {el.name!r} has no list property (the vertex indices)")
     return (named or lists)[0]
 
 
@@ -247,6 +258,8 @@ def _ascii_list(tokens: list[bytes], el: Element, idx: int) -> list[int]:
                 at += 1
                 continue
             n = int(tokens[at])
+            if n < 0:
+                raise PlyError(f"bad face line (a list count is negative: {n})")
             items = tokens[at + 1 : at + 1 + n]
             if len(items) < n:
                 raise PlyError("bad face line (a list is shorter than its count)")
@@ -277,8 +290,8 @@ def _read_ascii(data: bytes, header: Header) -> MeshData:
             except (ValueError, IndexError):
                 raise PlyError("bad vertex line") from None
             vertices = np.asarray(vals, np.float64).reshape(-1, 3)
-        elif el.name == "face":
-            idx = _index_prop(el) if el.props else 0
+        elif el.name == "face" and any(not isinstance(t, str) for _, t in el.props):
+            idx = _index_prop(el)  # (without a list property it holds no faces, as in binary)
             for r in rows:
                 face = _ascii_list(r.split(), el, idx)
                 sizes.append(len(face))

@@ -73,8 +73,9 @@ def parse_xml_bytes(data: bytes, path: Path | None = None) -> etree._ElementTree
     except etree.XMLSyntaxError as exc:
         line, col = exc.position if exc.position else (None, None)
         msg = exc.msg or str(exc)
-        # lxml appends ", line N, column M"; the location is printed separately.
-        msg = msg.split(", line ")[0]
+        # lxml appends ", line N, column M"; the location is printed separately. Some of
+        # libxml2's messages end in a newline: the error is one line.
+        msg = " ".join(msg.split(", line ")[0].split())
         raise SceneFormatError(
             f"malformed XML: {msg}",
             path=path,
@@ -83,7 +84,7 @@ def parse_xml_bytes(data: bytes, path: Path | None = None) -> etree._ElementTree
             hint="fix the XML syntax (a linter or editor shows the exact spot)",
         ) from None
     except ValueError as exc:  # e.g. a str with an encoding declaration
-        raise SceneFormatError(f"malformed XML: {exc}", path=path) from None
+        raise SceneFormatError(f"malformed XML: {' '.join(str(exc).split())}", path=path) from None
     docinfo = tree.docinfo
     if docinfo.doctype or docinfo.internalDTD is not None:
         raise UnsafeSceneError(

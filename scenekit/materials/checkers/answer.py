@@ -129,7 +129,7 @@ def answer_schema(class_ids: Sequence[str], materials: Sequence[str]) -> dict[st
 
 
 def _loads_strict(text: str) -> Any:
-    """JSON without NaN/Infinity and without duplicate keys."""
+    """JSON without NaN/Infinity, integers too large for a float, or duplicate keys."""
 
     def no_constants(name: str) -> Any:
         raise ValueError(f"{name} is not JSON")
@@ -142,7 +142,15 @@ def _loads_strict(text: str) -> Any:
             out[key] = value
         return out
 
-    return json.loads(text, parse_constant=no_constants, object_pairs_hook=pairs)
+    def integer(digits: str) -> int:
+        value = int(digits)
+        try:
+            float(value)
+        except OverflowError:  # (pydantic's finite-number check would crash on it)
+            raise ValueError(f"integer {digits[:12]}... is too large") from None
+        return value
+
+    return json.loads(text, parse_constant=no_constants, parse_int=integer, object_pairs_hook=pairs)
 
 
 def _short(text: str, limit: int = 80) -> str:
@@ -164,6 +172,10 @@ def parse_answer(
         data = _loads_strict(body)
     except ValueError as exc:  # JSONDecodeError is a ValueError
         raise AnswerRejected(f"answer is not valid JSON: {exc}", "invalid-json") from None
+    except RecursionError:  # arrays/objects nested thousands deep
+        raise AnswerRejected(
+            "answer is not valid JSON: nested too deeply", "invalid-json"
+        ) from None
     try:
         answer = Answer.model_validate(data)
     except ValidationError as exc:

@@ -11,6 +11,7 @@ from pydantic import ValidationError
 
 from scenekit.errors import ConfigError
 from scenekit.materials.checkers.base import CheckerConfig
+from scenekit.tomlfile import key_path
 
 __all__ = ["load_checker_config"]
 
@@ -48,7 +49,7 @@ def load_checker_config(
         return CheckerConfig.model_validate(data)
     except ValidationError as exc:
         err = exc.errors()[0]
-        where = ".".join(str(p) for p in err["loc"])
+        where = key_path(err["loc"])
         hint = None
         if err["type"] == "extra_forbidden":
             hint = f"allowed keys: {', '.join(CheckerConfig.model_fields)}"
