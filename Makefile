@@ -81,6 +81,7 @@ fuzz: install
 check: install
 	$(BIN)/ruff check scenekit tests bench
 	$(BIN)/mypy
+	$(BIN)/lint-imports
 	$(BIN)/scenekit lint samples/
 
 bench: install

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from scenekit.rt.sensors_config import LidarConfig, VoxelConfig
+from scenekit.sensors.config import LidarConfig, VoxelConfig
 from scenekit.sensors.lidar import Box, LidarTargets, scan, voxel_cell, voxel_grid
 
 from .sensors_scenes import street_meshes

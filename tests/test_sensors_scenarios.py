@@ -9,8 +9,8 @@ import pytest
 
 from scenekit.rt.config import load_config
 from scenekit.rt.obstacles import obstacle_states, run_end_time_s, scenario_metadata
-from scenekit.rt.sensors_config import ObstaclesConfig, obstacles_of, sensors_of
 from scenekit.rt.sim_compute import Receivers
+from scenekit.sensors.config import ObstaclesConfig, obstacles_of, sensors_of
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "samples" / "scenarios"
 TEMPLATES = sorted(SCENARIOS.glob("*.toml"))

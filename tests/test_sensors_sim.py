@@ -14,8 +14,8 @@ import scenekit.dataset
 from scenekit.errors import ConfigError
 from scenekit.rt.config import SimulationConfig, parse_config
 from scenekit.rt.obstacles import doppler_reflection_hz
-from scenekit.rt.sensors_config import CameraConfig
 from scenekit.rt.simulate import simulate
+from scenekit.sensors.config import CameraConfig
 from scenekit.sensors.lidar import LidarTargets
 
 from .sensors_scenes import ground_scene_dir, quad

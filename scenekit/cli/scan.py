@@ -65,6 +65,22 @@ def simulate(
     dtype: Annotated[
         str | None, typer.Option("--dtype", help="float32 or float16 scan storage.")
     ] = None,
+    family: Annotated[
+        str | None,
+        typer.Option(
+            "--family",
+            help="Building family: office (rooms along a corridor, the default) or varied "
+            "(seeded storeys: per-room ceilings, a rotated wing, doors, glass, furniture).",
+        ),
+    ] = None,
+    mount: Annotated[
+        str | None,
+        typer.Option(
+            "--mount",
+            help="LiDAR mount: level or tilted (seeded 0.4-0.8 m high, tilted pitched up "
+            "tilted_deg, 20 deg); default: lidar_mount of the config.",
+        ),
+    ] = None,
     config: Annotated[
         Path | None, typer.Option("--config", help="TOML with any SimConfig field.")
     ] = None,
@@ -73,13 +89,20 @@ def simulate(
     """Ray-cast a multi-room building with a spinning LiDAR along a walking tour.
 
     Writes a scan bundle (docs/bundle-format.md) with drifting odometry, a biased noisy IMU
-    and `ground_truth/` (poses, solid mesh, the named GT scene dir).
+    and `ground_truth/` (poses, solid mesh, the named GT scene dir, building.json). The
+    varied family (docs/reconstruct.md) draws a different storey for every seed and a
+    VLP-16-like sensor; its scans keep each point's ring and azimuth index.
 
-    Example: `scenekit scan simulate bundles/office --rooms 3 --seed 1`
+    Example: `scenekit scan simulate bundles/office --rooms 3 --seed 1`, or
+    `scenekit scan simulate bundles/v7 --family varied --seed 7 --mount level`
     """
     from scenekit.scan.simulate import simulate_bundle
 
     try:
+        if family is not None and family not in ("office", "varied"):
+            raise ConfigError(f"--family {family!r}: use office or varied")
+        if mount is not None and mount not in ("level", "tilted"):
+            raise ConfigError(f"--mount {mount!r}: use level or tilted")
         cfg = _sim_config(
             config,
             {
@@ -90,6 +113,8 @@ def simulate(
                 "beams": beams,
                 "azimuth_steps": azimuth,
                 "dtype": dtype,
+                "family": family,
+                "mount": mount,
             },
         )
         with progress_bar("ray-casting scans") as update:

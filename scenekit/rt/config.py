@@ -27,7 +27,7 @@ from pydantic import (
 )
 
 from scenekit.errors import ConfigError
-from scenekit.rt.sensors_config import ObstaclesConfig, SensorsConfig
+from scenekit.sensors.config import ObstaclesConfig, SensorsConfig
 from scenekit.tomlfile import key_path, load_config_mapping
 
 __all__ = [

@@ -26,13 +26,13 @@ from scenekit.errors import ConfigError, MaterialError
 from scenekit.materials.itu import DEFAULT_FREQUENCY_HZ, load_itu_table
 from scenekit.rt.backend import import_mitsuba, import_sionna_rt
 from scenekit.rt.config import SimulationConfig
-from scenekit.rt.sensors_config import (
+from scenekit.scene.mesh_io import write_ply
+from scenekit.sensors.config import (
     BoxObstacle,
     DynamicObstacle,
     ObstaclesConfig,
     trajectory_end_time_s,
 )
-from scenekit.scene.mesh_io import write_ply
 
 __all__ = [
     "SCENARIO_JSON",

@@ -32,10 +32,10 @@ from scenekit.errors import ConfigError
 from scenekit.rt.backend import import_mitsuba, import_sionna_rt
 from scenekit.rt.config import SimulationConfig
 from scenekit.rt.obstacles import Obstacles, ObstacleState, write_scenario_json
-from scenekit.rt.sensors_config import CameraConfig, SensorsConfig, obstacles_of, sensors_of
 from scenekit.rt.sim_compute import Receivers
 from scenekit.rt.sim_scene import scene_meshes
 from scenekit.scene.model import Scene
+from scenekit.sensors.config import CameraConfig, SensorsConfig, obstacles_of, sensors_of
 from scenekit.sensors.lidar import Box, LidarTargets, scan, voxel_grid
 from scenekit.sensors.pose import extrinsics, headings, mount_position, sionna_angles
 

@@ -38,7 +38,6 @@ from scenekit.dataset.stats import Codebook, dft_codebook, file_codebook, grid_c
 from scenekit.errors import ConfigError, OutputExistsError
 from scenekit.materials.itu import load_itu_table
 from scenekit.rt.config import SimulationConfig, load_config, parse_config
-from scenekit.rt.sensors_config import obstacles_of, sensors_of
 from scenekit.rt.sim_compute import (
     RadioMapResult,
     Receivers,
@@ -53,6 +52,7 @@ from scenekit.rt.sim_scene import (
     load_sionna_scene,
     resolve_scene,
 )
+from scenekit.sensors.config import obstacles_of, sensors_of
 
 __all__ = ["RUN_JSON", "SimulationResult", "simulate"]
 

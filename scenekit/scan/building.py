@@ -9,6 +9,12 @@ Two views of the same building:
   filling the openings (doors modelled closed), ``furniture_000`` boxes.
 
 Z is up, metres. Doorways are open in the solids (the robot walks through them).
+
+:func:`make_building` is the default (``office``) family; :mod:`scenekit.scan.varied`
+builds the ``varied`` family into the same dataclasses, using the optional fields (wall
+material and top, door leaves, rooms with their own ceilings, oriented obstacles, the true
+materials of non-wall objects). Fields left at their defaults keep the office family's
+output unchanged.
 """
 
 from __future__ import annotations
@@ -28,7 +34,16 @@ from scenekit.scan.geometry import (
     wall_rectangles,
 )
 
-__all__ = ["Building", "Opening", "Solid", "Wall", "make_building", "wall_material"]
+__all__ = [
+    "Building",
+    "Opening",
+    "Room",
+    "Solid",
+    "Truth",
+    "Wall",
+    "make_building",
+    "wall_material",
+]
 
 SURFACE_MATERIALS = ("concrete", "plaster", "glass", "wood", "furniture", "ground")
 
@@ -39,6 +54,13 @@ class Opening:
 
     kind: str  # "window" | "door"
     rect: Rect
+    leaf: str = ""
+    """Doors of the varied family: "open" (a doorway, no leaf), "flush" / "recessed" (a
+    closed wooden leaf flush with a wall face / set back from both), "glass" (a closed
+    glass leaf); "" for the office family (doorways open, door quads in the radio scene)."""
+    outside: str = ""
+    """Windows of the varied family: "open" (open land: nothing within LiDAR range behind
+    it) or "facade" (a neighbouring building behind it); "" for the office family."""
 
 
 @dataclass(frozen=True)
@@ -51,6 +73,10 @@ class Wall:
     thickness: float
     exterior: bool
     openings: tuple[Opening, ...] = ()
+    material: str = ""
+    """Surface material (``SURFACE_MATERIALS``); "": :func:`wall_material`'s default."""
+    z1: float | None = None
+    """Top of the wall [m]; None: the building's height."""
 
     def point(self, u: float) -> F64:
         """The centre-line point at ``u`` [m] along the wall (z = 0)."""
@@ -69,6 +95,25 @@ class Solid:
     faces: I64
 
 
+@dataclass(frozen=True)
+class Room:
+    """A room (or corridor) of the varied family: wall-centre-line polygon [m], ceiling [m]."""
+
+    name: str
+    polygon: tuple[tuple[float, float], ...]  # counter-clockwise (x, y) [m]
+    ceiling_z: float
+    kind: str  # "room" | "corridor" | "link" | "double"
+
+
+@dataclass(frozen=True)
+class Truth:
+    """The true material of a radio object where the naming rules would guess otherwise."""
+
+    itu: str  # ITU-R P.2040 material name
+    thickness_m: float
+    detail: str
+
+
 @dataclass
 class Building:
     """The ground truth: LiDAR solids, named radio objects, walls, free-space obstacles."""
@@ -82,6 +127,10 @@ class Building:
     )  # name -> (category, v, f)
     obstacles: list[tuple[float, float, float, float]] = field(default_factory=list)  # 2-D boxes
     waypoints: list[tuple[float, float]] = field(default_factory=list)
+    rooms: list[Room] = field(default_factory=list)
+    obstacle_polygons: list[F64] = field(default_factory=list)  # convex (K,2) footprints [m]
+    truth: dict[str, Truth] = field(default_factory=dict)  # object name -> true material
+    features: list[str] = field(default_factory=list)  # what this building contains
 
     def solid_mesh(self) -> tuple[F64, I64]:
         """All solids as one mesh (for evaluation)."""
@@ -109,7 +158,9 @@ def _wall_box(wall: Wall, rect: Rect, extend: float) -> tuple[F64, I64]:
 
 
 def wall_material(wall: Wall) -> str:
-    """The surface material of a generated wall: exterior concrete, interior plaster."""
+    """The surface material of a generated wall: its own, else exterior concrete, interior plaster."""
+    if wall.material:
+        return wall.material
     return "concrete" if wall.exterior else "plaster"
 
 

@@ -109,13 +109,23 @@ class ScanRecord:
     file: str  # relative to the bundle folder (POSIX)
 
 
+I16 = npt.NDArray[np.int16]
+
+
 @dataclass
 class Scan:
-    """One cloud in the sensor frame: ``points`` [m] (N,3), optional ``intensity`` and ``time`` [s]."""
+    """One cloud in the sensor frame: ``points`` [m] (N,3), optional ``intensity`` and ``time`` [s].
+
+    ``ring`` and ``azimuth_index`` (optional, NPZ only) give each point's slot in the
+    sensor's organised (ring x azimuth) pattern: slots without a point are rays that were
+    cast and came back empty (``bundle.toml`` ``[sensor]`` gives beams and azimuth_steps).
+    """
 
     points: F32
     intensity: F32 | None = None
     time: F32 | None = None
+    ring: I16 | None = None
+    azimuth_index: I16 | None = None
 
 
 @dataclass
@@ -242,7 +252,8 @@ def _check_npz_size(path: Path, where: str) -> None:
 
 
 def read_cloud(path: Path, *, scan_index: int | None = None) -> Scan:
-    """Read one sensor-frame cloud: NPZ (``points``, ``intensity``, ``time``), PLY, PCD or KITTI ``.bin``."""
+    """Read one sensor-frame cloud: NPZ (``points``, ``intensity``, ``time``, ``ring``,
+    ``azimuth_index``), PLY, PCD or KITTI ``.bin``."""
     path = Path(path)
     where = f" (scan {scan_index})" if scan_index is not None else ""
     if not path.is_file():
@@ -250,6 +261,7 @@ def read_cloud(path: Path, *, scan_index: int | None = None) -> Scan:
     suffix = path.suffix.lower()
     intensity: npt.NDArray[Any] | None = None
     ptime: npt.NDArray[Any] | None = None
+    slots: dict[str, npt.NDArray[Any]] = {}
     if suffix == ".npz":
         _check_npz_size(path, where)
         try:
@@ -261,6 +273,9 @@ def read_cloud(path: Path, *, scan_index: int | None = None) -> Scan:
                 points = np.asarray(data["points"])
                 intensity = np.asarray(data["intensity"]) if "intensity" in data.files else None
                 ptime = np.asarray(data["time"]) if "time" in data.files else None
+                for key in ("ring", "azimuth_index"):
+                    if key in data.files:
+                        slots[key] = np.asarray(data[key])
         except BundleError:
             raise
         except Exception as exc:  # zipfile.BadZipFile, ValueError, OSError, ...
@@ -316,7 +331,22 @@ def read_cloud(path: Path, *, scan_index: int | None = None) -> Scan:
         if not np.isfinite(arr).all():
             raise BundleError(f"{name} has NaN or infinite values{where}", path=path)
         extras.append(arr)
-    return Scan(points=pts, intensity=extras[0], time=extras[1])
+    index: list[I16 | None] = []
+    for name in ("ring", "azimuth_index"):
+        if name not in slots:
+            index.append(None)
+            continue
+        slot = slots[name].reshape(-1)
+        if slot.shape[0] != n:
+            raise BundleError(f"{name} has {slot.shape[0]} values for {n} points{where}", path=path)
+        if slot.dtype.kind not in "iu" or (slot.size and (slot.min() < 0 or slot.max() > 32767)):
+            raise BundleError(
+                f"{name} must hold integers in 0..32767 (got {slot.dtype}){where}", path=path
+            )
+        index.append(slot.astype(np.int16))
+    return Scan(
+        points=pts, intensity=extras[0], time=extras[1], ring=index[0], azimuth_index=index[1]
+    )
 
 
 def write_cloud(path: Path, scan: Scan, *, dtype: str = "float32") -> None:
@@ -334,6 +364,10 @@ def write_cloud(path: Path, scan: Scan, *, dtype: str = "float32") -> None:
             arrays["intensity"] = scan.intensity.astype(np.float16)
         if scan.time is not None:
             arrays["time"] = scan.time.astype(np.float32)
+        if scan.ring is not None:
+            arrays["ring"] = scan.ring.astype(np.int16)
+        if scan.azimuth_index is not None:
+            arrays["azimuth_index"] = scan.azimuth_index.astype(np.int16)
         buf = io.BytesIO()
         np.savez_compressed(buf, **arrays)  # type: ignore[arg-type]
         path.write_bytes(buf.getvalue())

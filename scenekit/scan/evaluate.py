@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -14,9 +15,14 @@ __all__ = [
     "ate_rmse",
     "class_areas",
     "cloud_metrics",
+    "fscore_at",
+    "gt_openings",
+    "opening_scores",
     "plot_plan",
+    "room_ceiling_errors",
     "rpe",
     "umeyama",
+    "wall_material_agreement",
 ]
 
 
@@ -201,3 +207,200 @@ def plot_plan(
 def summarise(values: Mapping[str, Any]) -> dict[str, Any]:
     """Round floats for JSON reports."""
     return {k: round(v, 5) if isinstance(v, float) else v for k, v in values.items()}
+
+
+def _in_triangles(xy: F64, tri: F64) -> tuple[np.ndarray, F64]:
+    """For (N,2) points and (T,3,3) triangles: covered mask and the z [m] of the highest cover."""
+    z = np.full(len(xy), -np.inf)
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    for k in range(len(tri)):
+        v0, v1 = b[k, :2] - a[k, :2], c[k, :2] - a[k, :2]
+        den = v0[0] * v1[1] - v0[1] * v1[0]
+        if abs(den) < 1e-12:
+            continue
+        p = xy - a[k, :2]
+        s = (p[:, 0] * v1[1] - p[:, 1] * v1[0]) / den
+        t = (v0[0] * p[:, 1] - v0[1] * p[:, 0]) / den
+        inside = (s >= 0) & (t >= 0) & (s + t <= 1)
+        zk = a[k, 2] + s * (b[k, 2] - a[k, 2]) + t * (c[k, 2] - a[k, 2])
+        z = np.where(inside & (zk > z), zk, z)
+    return np.isfinite(z), z
+
+
+def room_ceiling_errors(
+    building: Mapping[str, Any],
+    objects: Mapping[str, tuple[str, F64, I64]],
+    align_t: F64 | None = None,
+    grid_m: float = 0.25,
+) -> dict[str, Any]:
+    """Per-room ceiling height of a reconstruction vs ``building.json``'s ``rooms`` [m].
+
+    Each room's polygon (shrunk 0.3 m) is sampled on a ``grid_m`` [m] grid; a sample's
+    estimate is the highest reconstructed ``ceiling`` triangle above it (after ``align_t``).
+    A room's estimate is the median over its covered samples; ``error_m`` = estimate - truth.
+    Rooms no ceiling covers get ``None``. Summary: ``median_abs_m``, ``max_abs_m``, ``covered``.
+    """
+    t = np.eye(4) if align_t is None else align_t
+    tris = [transform_points(t, v)[f] for c, v, f in objects.values() if c == "ceiling" and len(f)]
+    tri = np.concatenate(tris) if tris else np.zeros((0, 3, 3))
+    rows: list[dict[str, Any]] = []
+    for room in building.get("rooms", []):
+        poly = np.asarray(room["polygon"], dtype=np.float64)
+        centre = poly.mean(axis=0)
+        shrunk = centre + (poly - centre) * np.maximum(
+            0.0, 1.0 - 0.3 / np.maximum(np.linalg.norm(poly - centre, axis=1, keepdims=True), 1e-9)
+        )
+        lo, hi = shrunk.min(axis=0), shrunk.max(axis=0)
+        gx, gy = np.meshgrid(
+            np.arange(lo[0], hi[0] + 1e-9, grid_m), np.arange(lo[1], hi[1] + 1e-9, grid_m)
+        )
+        pts = np.column_stack([gx.ravel(), gy.ravel()])
+        ring = np.vstack([shrunk, shrunk[:1]])
+        inside = np.ones(len(pts), dtype=bool)
+        for a, b in itertools.pairwise(ring):
+            cross = (b[0] - a[0]) * (pts[:, 1] - a[1]) - (b[1] - a[1]) * (pts[:, 0] - a[0])
+            inside &= cross >= -1e-9
+        pts = pts[inside] if inside.any() else centre[None, :]
+        covered, z = _in_triangles(pts, tri) if len(tri) else (np.zeros(len(pts), bool), pts[:, 0])
+        truth = float(room["ceiling_z"]) - float(room.get("floor_z", 0.0))
+        est = float(np.median(z[covered])) if covered.any() else None
+        rows.append(
+            {
+                "room": room["name"],
+                "kind": room.get("kind", "room"),
+                "truth_m": truth,
+                "estimate_m": est,
+                "error_m": None if est is None else est - truth,
+                "covered": float(covered.mean()),
+            }
+        )
+    errs = [abs(r["error_m"]) for r in rows if r["error_m"] is not None]
+    return {
+        "rooms": rows,
+        "median_abs_m": float(np.median(errs)) if errs else None,
+        "max_abs_m": float(max(errs)) if errs else None,
+        "covered": (len(errs) / len(rows)) if rows else None,
+    }
+
+
+def gt_openings(building: Mapping[str, Any]) -> list[tuple[str, str, F64]]:
+    """(kind, leaf, corners (2,3) [m]) of every opening in ``building.json``."""
+    out: list[tuple[str, str, F64]] = []
+    for w in building["walls"]:
+        o = np.array([*w["origin"], 0.0])
+        d = np.array([*w["direction"], 0.0])
+        for op in w["openings"]:
+            a = o + op["u0"] * d + np.array([0, 0, op["z0"]])
+            b = o + op["u1"] * d + np.array([0, 0, op["z1"]])
+            out.append((op["kind"], str(op.get("leaf", "")), np.stack([a, b])))
+    return out
+
+
+def opening_scores(
+    building: Mapping[str, Any], found: list[tuple[str, F64]], tol_m: float = 0.1
+) -> dict[str, Any]:
+    """Per kind (window, door) precision and recall of ``found`` (kind, corners (2,3) [m]).
+
+    A found opening matches a true one of the same kind when every corner coordinate is
+    within ``tol_m`` [m] (as ``reconstruct``'s ``opening_metrics``). Door recall is also
+    given per leaf (open, flush, recessed, glass).
+    """
+    gt = gt_openings(building)
+
+    def err(x: F64, y: F64) -> float:
+        return float(np.abs(np.sort(x, axis=0) - np.sort(y, axis=0)).max())
+
+    used: set[int] = set()
+    matched: list[bool] = []
+    for kind, _, g in gt:
+        best: tuple[float, int] | None = None
+        for j, (fk, f) in enumerate(found):
+            if j in used or fk != kind:
+                continue
+            e = err(f, g)
+            if e <= tol_m and (best is None or e < best[0]):
+                best = (e, j)
+        matched.append(best is not None)
+        if best is not None:
+            used.add(best[1])
+    out: dict[str, Any] = {"tolerance_m": tol_m}
+    for kind in ("window", "door"):
+        n_gt = sum(1 for k, _, _ in gt if k == kind)
+        n_found = sum(1 for k, _ in found if k == kind)
+        tp = sum(1 for (k, _, _), m in zip(gt, matched, strict=True) if k == kind and m)
+        out[kind] = {
+            "ground_truth": n_gt,
+            "found": n_found,
+            "matched": tp,
+            "recall": tp / n_gt if n_gt else None,
+            "precision": tp / n_found if n_found else None,
+        }
+    leaves: dict[str, list[bool]] = {}
+    for (k, leaf, _), m in zip(gt, matched, strict=True):
+        if k == "door":
+            leaves.setdefault(leaf or "closed", []).append(m)
+    out["door_recall_by_leaf"] = {k: float(np.mean(v)) for k, v in sorted(leaves.items())}
+    return out
+
+
+def wall_material_agreement(
+    building: Mapping[str, Any],
+    walls: list[tuple[str | None, F64]],
+    align_t: F64 | None = None,
+    tol_m: float = 0.15,
+) -> dict[str, Any]:
+    """Area-weighted share of reconstructed walls whose ITU material is their true wall's.
+
+    ``walls`` are (ITU type, vertices [m]) of the twin's wall objects; each is matched to
+    the true wall (``building.json``: ``itu``, else exterior concrete / interior
+    plasterboard) whose centre line it lies on (parallel within 11 deg, within ``tol_m``).
+    """
+    t = np.eye(4) if align_t is None else align_t
+    agree = total = unmatched = 0.0
+    for itu, v in walls:
+        if len(v) < 3:
+            continue
+        xyz = transform_points(t, v)
+        xy = xyz[:, :2]
+        c = xy.mean(axis=0)
+        d = np.linalg.svd(xy - c, full_matrices=False)[2][0]
+        s = (xy - c) @ d
+        area = float(np.ptp(s) * np.ptp(xyz[:, 2]))
+        best: tuple[float, Mapping[str, Any]] | None = None
+        for w in building["walls"]:
+            o, wd = np.array(w["origin"]), np.array(w["direction"])
+            if abs(float(d @ wd)) < 0.98:
+                continue
+            rel = c - o
+            off = abs(float(rel[0] * wd[1] - rel[1] * wd[0]))
+            u = float(rel @ wd)
+            if off < tol_m and -0.3 <= u <= w["length"] + 0.3 and (best is None or off < best[0]):
+                best = (off, w)
+        if best is None:
+            unmatched += area
+            continue
+        w = best[1]
+        truth = w.get("itu") or ("concrete" if w["exterior"] else "plasterboard")
+        total += area
+        agree += area if itu == truth else 0.0
+    return {
+        "agreement": agree / total if total else None,
+        "matched_area_m2": total,
+        "unmatched_area_m2": unmatched,
+    }
+
+
+def fscore_at(pred: F64, ref: F64, threshold_m: float = 0.05) -> dict[str, float]:
+    """Precision, recall and F-score of ``pred`` vs ``ref`` (N,3) within ``threshold_m`` [m].
+
+    The same numbers as :func:`cloud_metrics`' ``fscore@`` entries, from neighbour queries
+    bounded by the threshold (fast when the clouds are far apart in places).
+    """
+    from scipy.spatial import cKDTree
+
+    d_pr = cKDTree(ref).query(pred, distance_upper_bound=threshold_m, workers=-1)[0]
+    d_rp = cKDTree(pred).query(ref, distance_upper_bound=threshold_m, workers=-1)[0]
+    prec = float((d_pr < threshold_m).mean())
+    rec = float((d_rp < threshold_m).mean())
+    f = 2 * prec * rec / (prec + rec) if prec + rec > 0 else 0.0
+    return {"precision": prec, "recall": rec, "fscore": f}

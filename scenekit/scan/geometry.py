@@ -18,6 +18,9 @@ __all__ = [
     "log_so3",
     "merge_meshes",
     "mesh_area",
+    "oriented_box",
+    "polygon_distance",
+    "prism_mesh",
     "quad_mesh",
     "sample_mesh",
     "skew",
@@ -205,3 +208,61 @@ def sample_mesh(vertices: F64, faces: I64, spacing: float, seed: int = 0) -> F64
     r2 = rng.random(n)[:, None]
     pts: F64 = (1 - r1) * a[idx] + r1 * (1 - r2) * b[idx] + r1 * r2 * c[idx]
     return pts
+
+
+def oriented_box(
+    origin: Sequence[float],
+    direction: Sequence[float],
+    u: tuple[float, float],
+    v: tuple[float, float],
+    z: tuple[float, float],
+) -> tuple[F64, I64]:
+    """A closed box spanning ``u`` along unit ``direction`` (x, y), ``v`` across it, ``z`` up [m].
+
+    ``origin`` is the (x, y) of u = v = 0; v grows to the left of ``direction``. Faces and
+    vertex order as :func:`box_mesh` (outward triangles).
+    """
+    v_local, f = box_mesh((u[0], v[0], z[0]), (u[1], v[1], z[1]))
+    d = np.asarray(direction, dtype=np.float64)
+    d = d / np.linalg.norm(d)
+    rot = np.array([[d[0], -d[1], 0.0], [d[1], d[0], 0.0], [0.0, 0.0, 1.0]])
+    out: F64 = v_local @ rot.T + np.array([origin[0], origin[1], 0.0])
+    return out, f
+
+
+def prism_mesh(polygon: F64, z0: float, z1: float) -> tuple[F64, I64]:
+    """A closed prism over a convex counter-clockwise (K,2) ``polygon`` [m], from ``z0`` to ``z1``."""
+    p = np.asarray(polygon, dtype=np.float64)
+    k = len(p)
+    v = np.vstack([np.column_stack([p, np.full(k, z0)]), np.column_stack([p, np.full(k, z1)])])
+    faces: list[list[int]] = []
+    for i in range(1, k - 1):
+        faces.append([0, i + 1, i])  # bottom, facing down
+        faces.append([k, k + i, k + i + 1])  # top, facing up
+    for i in range(k):
+        j = (i + 1) % k
+        faces.append([i, j, k + j])
+        faces.append([i, k + j, k + i])
+    return v, np.array(faces, dtype=np.int64)
+
+
+def polygon_distance(points: F64, polygon: F64) -> F64:
+    """Distance [m] from (N,2) ``points`` to a convex (K,2) ``polygon`` (0 inside)."""
+    pts = np.asarray(points, dtype=np.float64)
+    poly = np.asarray(polygon, dtype=np.float64)
+    k = len(poly)
+    best = np.full(len(pts), np.inf)
+    inside = np.ones(len(pts), dtype=bool)
+    area = 0.5 * float(
+        np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1])
+    )
+    sign = 1.0 if area >= 0 else -1.0
+    for i in range(k):
+        a, b = poly[i], poly[(i + 1) % k]
+        ab = b - a
+        t = np.clip(((pts - a) @ ab) / max(float(ab @ ab), 1e-18), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(pts - (a + t[:, None] * ab), axis=1))
+        cross = ab[0] * (pts[:, 1] - a[1]) - ab[1] * (pts[:, 0] - a[0])
+        inside &= sign * cross >= 0
+    out: F64 = np.where(inside, 0.0, best)
+    return out

@@ -1,14 +1,18 @@
 """The synthetic scanner: a walking robot with a spinning LiDAR, legged odometry and an IMU.
 
-It ray-casts a ground-truth :class:`~scenekit.scan.building.Building` with Open3D's
-``RaycastingScene`` along a tour that keeps clear of walls and furniture, and writes a scan
-bundle with ``ground_truth/`` (poses, solid mesh, the named GT scene dir). Every random
-draw comes from one ``numpy`` generator seeded by ``SimConfig.seed``.
+It ray-casts a ground-truth :class:`~scenekit.scan.building.Building` (``family``
+``office``: :func:`~scenekit.scan.building.make_building`; ``varied``:
+:func:`~scenekit.scan.varied.make_varied_building`) with the one LiDAR model of
+:mod:`scenekit.sensors.lidar` along a tour that keeps clear of walls and furniture, and
+writes a scan bundle with ``ground_truth/`` (poses, solid mesh, the named GT scene dir,
+``building.json`` with walls, openings and, for the varied family, rooms). Every random
+draw of the scan comes from one ``numpy`` generator seeded by ``SimConfig.seed``.
 
-Scans are instantaneous (no motion distortion, no per-point time). Noise model: Gaussian
-range noise, random dropouts, no return beyond ``max_range_m`` or at grazing incidence,
-glass transmitting a ray with ``glass_transmission`` probability, intensity from a
-per-material reflectivity times the incidence cosine.
+Scans are instantaneous unless ``sweep_s`` > 0. Noise model: Gaussian range noise, random
+dropouts, no return beyond ``max_range_m``, closer than ``min_range_m`` or at grazing
+incidence, glass transmitting a ray with ``glass_transmission`` probability, intensity from
+a per-material reflectivity times the incidence cosine. Rays without a return are missing
+points; with ``ring_index`` each point keeps its ring and azimuth index.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -26,14 +31,17 @@ from scipy.spatial.transform import Rotation
 from scenekit.errors import ConfigError
 from scenekit.scan.building import Building, make_building
 from scenekit.scan.bundle import Extrinsics, ImuData, PoseSeries, Scan, write_bundle
-from scenekit.scan.geometry import F64, log_so3
+from scenekit.scan.geometry import F64, log_so3, polygon_distance
 from scenekit.scene.model import Provenance, Scene
 
 __all__ = [
     "GRAVITY",
     "SimConfig",
     "Trajectory",
+    "effective_config",
     "ground_truth_scene",
+    "lidar_extrinsics",
+    "make_family_building",
     "make_trajectory",
     "simulate_bundle",
 ]
@@ -89,6 +97,75 @@ class SimConfig(BaseModel):
     accel_bias: float = Field(0.05, ge=0, description="accel bias 1-sigma [m/s^2]")
     clearance_m: float = Field(0.3, gt=0, description="minimum distance to obstacles [m]")
     dtype: str = Field("float32", pattern="^(float32|float16)$")
+    family: Literal["office", "varied"] = Field(
+        "office", description="building family: office (rooms along a corridor) or varied"
+    )
+    mount: Literal["config", "level", "tilted"] = Field(
+        "config",
+        description="config: lidar_mount + lidar_tilt_deg; level / tilted: the sensor at a "
+        "seeded 0.4-0.8 m, level or pitched up by tilted_deg",
+    )
+    lidar_tilt_deg: float = Field(0.0, ge=-60, le=60, description="sensor pitch up [deg]")
+    tilted_deg: float = Field(20.0, ge=0, le=60, description="pitch up of mount tilted [deg]")
+    min_range_m: float = Field(0.0, ge=0, description="no return closer than this [m]")
+    ring_index: bool | None = Field(
+        None, description="store ring + azimuth_index per point; None: for the varied family"
+    )
+
+
+ADDED_FIELDS = {
+    "family": "office",
+    "mount": "config",
+    "lidar_tilt_deg": 0.0,
+    "tilted_deg": 20.0,
+    "min_range_m": 0.0,
+    "ring_index": None,
+}
+"""Fields added with the varied family; left at these values they are not written to
+``simulate.json``, so office-family bundles keep their bytes."""
+
+VARIED_PRESET: dict[str, Any] = {
+    "beams": 16,
+    "fov_up_deg": 15.0,
+    "fov_down_deg": -15.0,
+    "azimuth_steps": 720,
+    "min_range_m": 0.3,
+    "base_height_m": 0.35,
+}
+"""A VLP-16-like sensor for the varied family (fields the config does not set)."""
+
+
+def effective_config(cfg: SimConfig) -> SimConfig:
+    """``cfg`` with the family's presets and the mount resolved (what is simulated)."""
+    update: dict[str, Any] = {}
+    if cfg.family == "varied":
+        update.update({k: v for k, v in VARIED_PRESET.items() if k not in cfg.model_fields_set})
+    if cfg.mount != "config":
+        base = update.get("base_height_m", cfg.base_height_m)
+        height = 0.4 + 0.4 * float(np.random.default_rng([cfg.seed, 7]).random())
+        update["lidar_mount"] = (0.1, 0.0, round(height - base, 3))
+        update["lidar_tilt_deg"] = cfg.tilted_deg if cfg.mount == "tilted" else 0.0
+    return cfg.model_copy(update=update) if update else cfg
+
+
+def lidar_extrinsics(cfg: SimConfig) -> Extrinsics:
+    """Sensor -> base: ``lidar_mount`` [m], pitched up by ``lidar_tilt_deg`` [deg]."""
+    if cfg.lidar_tilt_deg == 0.0:
+        return Extrinsics(translation=cfg.lidar_mount)
+    q = Rotation.from_euler("y", -cfg.lidar_tilt_deg, degrees=True).as_quat()
+    return Extrinsics(
+        translation=cfg.lidar_mount,
+        rotation_xyzw=(float(q[0]), float(q[1]), float(q[2]), float(q[3])),
+    )
+
+
+def make_family_building(cfg: SimConfig) -> Building:
+    """The ground-truth building of ``cfg.family`` (varied: seeded by ``cfg.seed``)."""
+    if cfg.family == "varied":
+        from scenekit.scan.varied import make_varied_building
+
+        return make_varied_building(cfg.seed)
+    return make_building(cfg.rooms, furniture=cfg.furniture, partition_m=cfg.partition_m)
 
 
 @dataclass
@@ -182,6 +259,14 @@ def _check_clearance(b: Building, traj: Trajectory, margin: float) -> None:
                 f"trajectory passes {d[i]:.2f} m from an obstacle at t={traj.t[i]:.1f} s "
                 f"(needs {margin} m)"
             )
+    for poly in b.obstacle_polygons:
+        d = polygon_distance(xy, poly)
+        if d.min() < margin:
+            i = int(d.argmin())
+            raise ConfigError(
+                f"trajectory passes {d[i]:.2f} m from an obstacle at t={traj.t[i]:.1f} s "
+                f"(needs {margin} m)"
+            )
 
 
 def _imu(traj: Trajectory, cfg: SimConfig, rng: np.random.Generator) -> ImuData:
@@ -230,39 +315,34 @@ def _odometry(traj: Trajectory, cfg: SimConfig, rng: np.random.Generator) -> Pos
 
 
 class _Lidar:
-    """Casts the spinning-LiDAR pattern into the building (Open3D RaycastingScene)."""
+    """The building's solids as LiDAR targets, scanned with :mod:`scenekit.sensors.lidar`."""
 
     def __init__(self, b: Building, cfg: SimConfig) -> None:
-        from scenekit.scan.o3d import import_open3d
+        from scenekit.sensors.lidar import LidarTargets, beam_pattern
 
-        o3d = import_open3d()
-        self.o3d = o3d
-        self.scene = o3d.t.geometry.RaycastingScene()
-        self.material: list[str] = []
-        for s in b.solids:
-            mesh = o3d.t.geometry.TriangleMesh()
-            mesh.vertex.positions = o3d.core.Tensor(s.vertices.astype(np.float32))
-            mesh.triangle.indices = o3d.core.Tensor(s.faces.astype(np.int32))
-            gid = self.scene.add_triangles(mesh)
-            assert gid == len(self.material)
-            self.material.append(s.material)
-        self.glass = np.array([m == "glass" for m in self.material])
-        self.refl = np.array([REFLECTIVITY[m] for m in self.material])
-        elev = np.radians(np.linspace(cfg.fov_down_deg, cfg.fov_up_deg, cfg.beams))
-        az = np.linspace(0, 2 * np.pi, cfg.azimuth_steps, endpoint=False)
-        e, a = np.meshgrid(elev, az, indexing="ij")
-        self.dirs = np.stack(
-            [np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)], axis=-1
-        ).reshape(-1, 3)
+        names = [f"solid_{k:05d}" for k in range(len(b.solids))]
+        self.targets = LidarTargets(
+            {n: (s.vertices, s.faces) for n, s in zip(names, b.solids, strict=True)},
+            transparent=[n for n, s in zip(names, b.solids, strict=True) if s.material == "glass"],
+        )
+        self.refl = np.array([REFLECTIVITY[s.material] for s in b.solids])
+        self.dirs, self.ring_col = beam_pattern(
+            cfg.beams, cfg.azimuth_steps, (cfg.fov_down_deg, cfg.fov_up_deg)
+        )
         self.cfg = cfg
 
-    def scan(self, t_ws: F64, rng: np.random.Generator, times: F64 | None = None) -> Scan:
+    def scan(
+        self, t_ws: F64, rng: np.random.Generator, times: F64 | None = None, ring: bool = False
+    ) -> Scan:
         """One scan, points in the sensor frame at their firing time.
 
         ``t_ws`` is the sensor -> world pose (4x4), or one pose per azimuth column
-        (A,4,4) for a sweeping scan whose column times [s] are ``times``.
+        (A,4,4) for a sweeping scan whose column times [s] are ``times``. ``ring`` keeps
+        each point's ring and azimuth index (rays without a return are missing points).
         """
-        o3d, cfg = self.o3d, self.cfg
+        from scenekit.sensors.lidar import cast_rays, return_intensity, select_returns
+
+        cfg = self.cfg
         n = len(self.dirs)
         if t_ws.ndim == 3:
             col = np.arange(n) % cfg.azimuth_steps
@@ -271,43 +351,28 @@ class _Lidar:
         else:
             d_world = self.dirs @ t_ws[:3, :3].T
             origin = np.broadcast_to(t_ws[:3, 3], (n, 3)).copy()
-        dist = np.zeros(n)
-        hit = np.full(n, -1)
-        cosine = np.zeros(n)
-        active = np.arange(n)
-        for _ in range(4):  # glass may let the ray through, up to a few panes
-            rays = np.hstack([origin[active], d_world[active]]).astype(np.float32)
-            ans = self.scene.cast_rays(o3d.core.Tensor(rays))
-            th = ans["t_hit"].numpy().astype(np.float64)
-            gid = ans["geometry_ids"].numpy().astype(np.int64)
-            nrm = ans["primitive_normals"].numpy().astype(np.float64)
-            ok = np.isfinite(th)
-            dist[active] += np.where(ok, th, np.inf)
-            g = np.where(ok, gid, 0)
-            hit[active] = np.where(ok, g, -1)
-            cosine[active] = np.abs((nrm * d_world[active]).sum(axis=1))
-            through = ok & self.glass[g] & (rng.random(len(active)) < cfg.glass_transmission)
-            if not through.any():
-                break
-            nxt = active[through]
-            origin[nxt] = origin[nxt] + d_world[nxt] * (th[through, None] + 1e-3)
-            dist[nxt] += 1e-3
-            active = nxt
-        rng_noisy = dist + rng.normal(0.0, cfg.range_noise_m, n)
-        keep = (
-            (hit >= 0) & (dist < cfg.max_range_m) & (cosine > 0.05) & (rng.random(n) >= cfg.dropout)
+        rays = cast_rays(
+            self.targets, origin, d_world, rng, glass_transmission=cfg.glass_transmission
         )
-        pts = self.dirs[keep] * rng_noisy[keep, None]
-        intensity = np.clip(
-            self.refl[hit[keep]] * (0.3 + 0.7 * cosine[keep]) + rng.normal(0, 0.02, keep.sum()),
-            0.0,
-            1.0,
+        keep, noisy = select_returns(
+            rays,
+            rng,
+            range_noise_m=cfg.range_noise_m,
+            dropout=cfg.dropout,
+            max_range_m=cfg.max_range_m,
+            min_range_m=cfg.min_range_m,
         )
+        pts = self.dirs[keep] * noisy[keep, None]
+        intensity = return_intensity(self.refl, rays, keep, rng)
         ptime = None
         if times is not None:
             ptime = times[np.arange(n) % cfg.azimuth_steps][keep].astype(np.float32)
         return Scan(
-            points=pts.astype(np.float32), intensity=intensity.astype(np.float32), time=ptime
+            points=pts.astype(np.float32),
+            intensity=intensity.astype(np.float32),
+            time=ptime,
+            ring=self.ring_col[keep, 0].astype(np.int16) if ring else None,
+            azimuth_index=self.ring_col[keep, 1].astype(np.int16) if ring else None,
         )
 
 
@@ -320,7 +385,8 @@ def ground_truth_scene(b: Building) -> Scene:
 
     The walls' truth (exterior concrete, interior plaster, their thickness) is written as a
     ``source`` decision, so a twin's evidence-based materials are compared with the truth,
-    not with the same rules applied twice.
+    not with the same rules applied twice. Other objects with a known truth
+    (``Building.truth``: glass doors, concrete columns) are written the same way.
     """
     from scenekit.scan.building import wall_material
     from scenekit.scan.export import named_scene
@@ -330,6 +396,7 @@ def ground_truth_scene(b: Building) -> Scene:
     objects = []
     for obj in scene.objects:
         w = truth.get(obj.name)
+        t = b.truth.get(obj.name)
         if w is not None and obj.material is not None:
             itu = ITU_OF_SURFACE[wall_material(w)]
             side = "exterior" if w.exterior else "interior"
@@ -346,8 +413,72 @@ def ground_truth_scene(b: Building) -> Scene:
                     "material_name": None,
                 }
             )
+        elif t is not None and obj.material is not None:
+            obj = obj.model_copy(
+                update={
+                    "material": obj.material.model_copy(
+                        update={"itu_type": t.itu, "thickness_m": t.thickness_m}
+                    ),
+                    "provenance": Provenance(
+                        decided_by="source",
+                        rule="ground-truth",
+                        detail=f"scan simulate's building: {t.detail}, {t.itu} {t.thickness_m:g} m",
+                    ),
+                    "material_name": None,
+                }
+            )
         objects.append(obj)
     return scene.model_copy(update={"objects": tuple(objects)})
+
+
+def building_doc(b: Building) -> dict[str, Any]:
+    """``ground_truth/building.json``: walls with openings; for the varied family also each
+    wall's material and top, door leaves, rooms with their ceilings, and the features."""
+    from scenekit.scan.building import wall_material
+
+    walls = []
+    for w in b.walls:
+        doc: dict[str, Any] = {
+            "origin": list(w.origin),
+            "direction": list(w.direction),
+            "length": w.length,
+            "thickness": w.thickness,
+            "exterior": w.exterior,
+            "openings": [],
+        }
+        for o in w.openings:
+            op: dict[str, Any] = {
+                "kind": o.kind,
+                "u0": o.rect.u0,
+                "u1": o.rect.u1,
+                "z0": o.rect.z0,
+                "z1": o.rect.z1,
+            }
+            if o.leaf:
+                op["leaf"] = o.leaf
+            if o.outside:
+                op["outside"] = o.outside
+            doc["openings"].append(op)
+        if w.material or w.z1 is not None:
+            doc["material"] = wall_material(w)
+            doc["itu"] = ITU_OF_SURFACE[wall_material(w)]
+            doc["z1"] = b.height if w.z1 is None else w.z1
+        walls.append(doc)
+    out: dict[str, Any] = {"height": b.height, "footprint": list(b.footprint), "walls": walls}
+    if b.rooms:
+        out["rooms"] = [
+            {
+                "name": r.name,
+                "kind": r.kind,
+                "polygon": [list(p) for p in r.polygon],
+                "floor_z": 0.0,
+                "ceiling_z": r.ceiling_z,
+            }
+            for r in b.rooms
+        ]
+    if b.features:
+        out["features"] = list(b.features)
+    return out
 
 
 def simulate_bundle(
@@ -357,7 +488,7 @@ def simulate_bundle(
     overwrite: bool = False,
     progress: Callable[[int, int], None] | None = None,
 ) -> dict[str, float]:
-    """Simulate a tour of ``make_building(cfg.rooms)`` and write the bundle to ``out``.
+    """Simulate a tour of ``cfg.family``'s building and write the bundle to ``out``.
 
     Returns a summary (scans, points, duration [s], path length [m]).
     """
@@ -365,8 +496,10 @@ def simulate_bundle(
     from scenekit.scene.mesh_io import write_ply
     from scenekit.scene.scenedir import write_scene_dir
 
+    cfg = effective_config(cfg)
+    ring = cfg.ring_index if cfg.ring_index is not None else cfg.family == "varied"
     rng = np.random.default_rng(cfg.seed)
-    b = make_building(cfg.rooms, furniture=cfg.furniture, partition_m=cfg.partition_m)
+    b = make_family_building(cfg)
     traj = make_trajectory(b, cfg)
     imu = _imu(traj, cfg, rng)
     odom = _odometry(traj, cfg, rng)
@@ -381,17 +514,17 @@ def simulate_bundle(
         t=odom.t[keep_odom], xyz=odom.xyz[keep_odom], quat_xyzw=odom.quat_xyzw[keep_odom]
     )
     lidar = _Lidar(b, cfg)
-    t_bs = Extrinsics(translation=cfg.lidar_mount).matrix()
+    t_bs = lidar_extrinsics(cfg).matrix()
     scans: list[tuple[float, Scan]] = []
     for j, i in enumerate(scan_idx):
         if cfg.sweep_s > 0:
             tau = cfg.sweep_s * np.arange(cfg.azimuth_steps) / cfg.azimuth_steps
             t_wb = traj.at(traj.t[i] + tau)
-            scans.append((float(traj.t[i]), lidar.scan(t_wb @ t_bs, rng, times=tau)))
+            scans.append((float(traj.t[i]), lidar.scan(t_wb @ t_bs, rng, times=tau, ring=ring)))
         else:
             t_wb = np.eye(4)
             t_wb[:3, :3], t_wb[:3, 3] = traj.r[i], traj.p[i]
-            scans.append((float(traj.t[i]), lidar.scan(t_wb @ t_bs, rng)))
+            scans.append((float(traj.t[i]), lidar.scan(t_wb @ t_bs, rng, ring=ring)))
         if progress is not None:
             progress(j + 1, len(scan_idx))
     gt = traj.poses(scan_idx)
@@ -402,29 +535,12 @@ def simulate_bundle(
         v, f = b.solid_mesh()
         write_ply(gtd / "mesh.ply", v.astype(np.float32), f, atomic=False)
         write_scene_dir(ground_truth_scene(b), scene_meshes(b.objects), gtd / "scene")
-        walls = [
-            {
-                "origin": list(w.origin),
-                "direction": list(w.direction),
-                "length": w.length,
-                "thickness": w.thickness,
-                "exterior": w.exterior,
-                "openings": [
-                    {
-                        "kind": o.kind,
-                        "u0": o.rect.u0,
-                        "u1": o.rect.u1,
-                        "z0": o.rect.z0,
-                        "z1": o.rect.z1,
-                    }
-                    for o in w.openings
-                ],
-            }
-            for w in b.walls
-        ]
-        doc = {"height": b.height, "footprint": list(b.footprint), "walls": walls}
+        doc = building_doc(b)
         (gtd / "building.json").write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
-        (gtd / "simulate.json").write_text(cfg.model_dump_json(indent=1) + "\n", encoding="utf-8")
+        exclude = {k for k, v in ADDED_FIELDS.items() if getattr(cfg, k) == v}
+        (gtd / "simulate.json").write_text(
+            cfg.model_dump_json(indent=1, exclude=exclude) + "\n", encoding="utf-8"
+        )
 
     sensor = {
         "type": "spinning_lidar",
@@ -434,12 +550,16 @@ def simulate_bundle(
         "fov_down_deg": cfg.fov_down_deg,
         "max_range_m": cfg.max_range_m,
     }
+    if cfg.min_range_m > 0:
+        sensor["min_range_m"] = cfg.min_range_m
+    if ring:
+        sensor["organised"] = True  # scans carry ring + azimuth_index per point
     write_bundle(
         out,
         scans,
         odom,
         imu=imu,
-        lidar_to_base=Extrinsics(translation=cfg.lidar_mount),
+        lidar_to_base=lidar_extrinsics(cfg),
         ground_truth=gt,
         sensor=sensor,
         dtype=cfg.dtype,

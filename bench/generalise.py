@@ -1,0 +1,376 @@
+"""Generalisation benchmark: the twin on N seeds of the varied family, and on real scans.
+
+For every seed of ``scenekit scan simulate --family varied`` and every mount (level,
+tilted), simulates a bundle, reconstructs it (``scenekit.scan.reconstruct``), assigns the
+materials as ``scenekit run`` does (naming + evidence rules on the twin; the ground truth
+keeps its own), simulates the same devices on the twin and on the ground truth (Sionna RT,
+3.5 GHz, one access point with a 1x4 DFT codebook under the corridor ceiling, receivers on
+a 0.5 m grid at 1.5 m in every room, clear of the true furniture) and compares them
+(``scenekit.fidelity``). Prints one row per run and the distribution (median, 10th and 90th
+percentile) of: ATE, structure F@5cm, per-room ceiling-height error, window/door recall
+and precision, wall-material agreement, path-gain RMSE and best-beam top-1.
+
+Then reconstructs the real scans in ``../shared/data/real`` (and any bundle given on the
+command line) and prints their plausibility findings.
+
+Run: ``python bench/generalise.py`` (20 seeds, both mounts); ``--seeds 4 --quick`` for a
+short run (0.5 Hz scans of 16 x 360 rays, fewer ray-tracing samples); ``--no-rf`` skips
+the ray tracing; ``--keep DIR`` keeps bundles, scenes and datasets.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from scenekit.errors import ScenekitError
+from scenekit.scan.bundle import read_bundle
+from scenekit.scan.evaluate import (
+    ate_rmse,
+    opening_scores,
+    room_ceiling_errors,
+    wall_material_agreement,
+)
+from scenekit.scan.geometry import F64, polygon_distance
+from scenekit.scan.simulate import SimConfig, simulate_bundle
+from scenekit.scan.varied import make_varied_building
+
+REPO = Path(__file__).resolve().parents[1]
+REAL = REPO.parent / "shared" / "data" / "real"
+FREQUENCY_HZ = 3.5e9
+METRICS = (
+    ("ate_cm", "ATE [cm]"),
+    ("fscore_5cm", "structure F@5cm"),
+    ("ceiling_err_m", "ceiling |error| per room [m]"),
+    ("ceiling_missing", "rooms without a ceiling [-]"),
+    ("window_recall", "window recall"),
+    ("window_precision", "window precision"),
+    ("door_recall", "door recall"),
+    ("door_precision", "door precision"),
+    ("wall_material", "wall-material agreement"),
+    ("pg_rmse_db", "path-gain RMSE [dB]"),
+    ("top1", "best-beam top-1"),
+)
+
+
+def devices(seed: int, quick: bool) -> dict[str, Any]:
+    """The simulate config of one seed's building: AP in the corridor, receivers in every room."""
+    b = make_varied_building(seed)
+    corridor = next(r for r in b.rooms if r.kind == "corridor")
+    poly = np.array(corridor.polygon)
+    x_mid = float(poly[:, 0].mean())
+    y_mid = float(poly[:, 1].mean())
+    pts: list[list[float]] = []
+    for room in b.rooms:
+        p = np.array(room.polygon)
+        lo, hi = p.min(axis=0), p.max(axis=0)
+        gx, gy = np.meshgrid(
+            np.arange(lo[0], hi[0], 0.5) + 0.25, np.arange(lo[1], hi[1], 0.5) + 0.25
+        )
+        cand = np.column_stack([gx.ravel(), gy.ravel()])
+        inner = polygon_distance(cand, p) == 0.0
+        # clear of the walls (0.3 m from the room outline) and the true furniture
+        edge = np.min([polygon_distance(cand, q) for q in b.obstacle_polygons], axis=0)
+        keep = inner & (edge > 0.3)
+        pts += [[round(float(x), 3), round(float(y), 3), 1.5] for x, y in cand[keep]]
+    return {
+        "frequency_hz": FREQUENCY_HZ,
+        "bandwidth_hz": 100e6,
+        "tx_array": {"num_rows": 1, "num_cols": 4, "pattern": "iso", "polarization": "V"},
+        "transmitters": [
+            {
+                "name": "ap",
+                "position_m": [x_mid, y_mid, round(corridor.ceiling_z - 0.3, 3)],
+                "look_at_m": [x_mid, y_mid + 4.0, 1.2],
+                "power_dbm": 20.0,
+            }
+        ],
+        "receivers": [{"kind": "points", "name": "ues", "positions_m": pts}],
+        "solver": {"max_depth": 3, "samples_per_src": 30000 if quick else 100000, "seed": 1},
+        "ofdm": {"num_subcarriers": 16 if quick else 64, "subcarrier_spacing_hz": 1.5e6},
+        "beams": {"codebook": "dft", "top_k": 3},
+        "output": {"images": False, "video": False},
+    }
+
+
+def assign(src: Path, dest: Path, *, keep_source: bool) -> None:
+    """Materials as ``scenekit run`` assigns them (no LLM checker)."""
+    from scenekit.materials.assign import assign_materials
+    from scenekit.materials.itu import load_itu_table
+    from scenekit.materials.rules import load_naming_rules
+    from scenekit.scene.scenedir import mesh_sources, read_scene_dir, write_scene_dir
+
+    table = load_itu_table()
+    scene = read_scene_dir(src)
+    keep = ("source",) if keep_source else ()
+    res = assign_materials(
+        scene, load_naming_rules(table=table), table, FREQUENCY_HZ, force=True, keep=keep
+    )
+    write_scene_dir(res.scene, mesh_sources(res.scene, src), dest, overwrite=True)
+
+
+def twin_walls(scene_dir: Path) -> list[tuple[str | None, F64]]:
+    """(ITU type, vertices) of the wall objects of a scene dir."""
+    from scenekit.scene.mesh_io import read_mesh
+    from scenekit.scene.scenedir import read_scene_dir
+
+    out: list[tuple[str | None, F64]] = []
+    for obj in read_scene_dir(scene_dir).objects:
+        if obj.category == "wall":
+            v, _ = read_mesh(scene_dir / obj.mesh)
+            out.append((obj.material.itu_type if obj.material else None, v.astype(np.float64)))
+    return out
+
+
+def one_run(
+    work: Path, seed: int, mount: str, quick: bool, rf: bool, gt_runs: dict[tuple[int, str], Path]
+) -> dict[str, Any]:
+    """Simulate, reconstruct, evaluate (and ray-trace) one seed and mount."""
+    from scenekit.scan.reconstruct import reconstruct
+
+    update: dict[str, Any] = {"family": "varied", "seed": seed, "mount": mount}
+    if quick:
+        update.update(scan_rate_hz=0.5, azimuth_steps=360)
+    cfg = SimConfig.model_validate(update)
+    bundle, scene = work / f"b{seed}_{mount}", work / f"s{seed}_{mount}"
+    row: dict[str, Any] = {"seed": seed, "mount": mount}
+    t0 = time.perf_counter()
+    simulate_bundle(bundle, cfg, overwrite=True)
+    doc = json.loads((bundle / "ground_truth" / "building.json").read_text(encoding="utf-8"))
+    row["features"] = len(doc.get("features", []))
+    try:
+        # report=False: reconstruct's own evaluation (unbounded Chamfer queries) takes
+        # minutes when twin and truth are metres apart; F@5cm is computed here, bounded
+        res = reconstruct(bundle, scene, overwrite=True)
+    except ScenekitError as exc:
+        row["error"] = str(exc)
+        row["seconds"] = time.perf_counter() - t0
+        return row
+    b = read_bundle(bundle)
+    assert b.ground_truth is not None
+    ate, align = ate_rmse(res.alignment.poses[:, :3, 3], b.ground_truth.matrices()[:, :3, 3])
+    row["ate_cm"] = 100 * ate
+    row["fscore_5cm"] = _structure_fscore(bundle, res.structure.objects, align)
+    ceil = room_ceiling_errors(doc, res.structure.objects, align)
+    errs = [abs(r["error_m"]) for r in ceil["rooms"] if r["error_m"] is not None]
+    row["ceiling_err_m"] = float(np.median(errs)) if errs else None
+    row["ceiling_err_by_room"] = {
+        r["room"]: None if r["error_m"] is None else round(r["error_m"], 2) for r in ceil["rooms"]
+    }
+    row["ceiling_missing"] = sum(1 for r in ceil["rooms"] if r["error_m"] is None)
+    found = []
+    for wall in res.structure.walls:
+        for kind, r in wall.openings:
+            a = wall.origin + r.u0 * wall.direction + np.array([0, 0, r.z0])
+            c = wall.origin + r.u1 * wall.direction + np.array([0, 0, r.z1])
+            found.append((kind, np.stack([a, c]) @ align[:3, :3].T + align[:3, 3]))
+    ops = opening_scores(doc, found)
+    for kind in ("window", "door"):
+        row[f"{kind}_recall"] = ops[kind]["recall"]
+        row[f"{kind}_precision"] = ops[kind]["precision"]
+    row["door_recall_by_leaf"] = ops["door_recall_by_leaf"]
+    row["plausibility"] = sorted({f.code for f in res.plausibility})
+    row["furniture"] = (
+        sum(1 for c, _, _ in res.structure.objects.values() if c == "furniture"),
+        sum(1 for k in make_varied_building(seed).objects if k.startswith("furniture_")),
+    )
+    twin = work / f"t{seed}_{mount}"
+    assign(scene, twin, keep_source=False)
+    row["wall_material"] = wall_material_agreement(doc, twin_walls(twin), align)["agreement"]
+    if rf:
+        try:
+            row.update(_rf(work, seed, mount, quick, bundle, twin, align, gt_runs))
+        except ScenekitError as exc:
+            row["rf_error"] = str(exc)
+    row["seconds"] = time.perf_counter() - t0
+    return row
+
+
+def _structure_fscore(bundle: Path, objects: dict[str, Any], align: F64) -> float | None:
+    """Structure F@5cm vs the GT scene, sampled as ``reconstruct --report`` samples it."""
+    from scenekit.scan.evaluate import fscore_at, sample_objects
+    from scenekit.scan.geometry import transform_points
+    from scenekit.scene.mesh_io import read_mesh
+    from scenekit.scene.scenedir import read_scene_dir
+
+    gt_dir = bundle / "ground_truth" / "scene"
+    gt = {o.name: (o.category, *read_mesh(gt_dir / o.mesh)) for o in read_scene_dir(gt_dir).objects}
+    gt = {k: (c, v.astype(np.float64), f) for k, (c, v, f) in gt.items()}
+    moved = {k: (c, transform_points(align, v), f) for k, (c, v, f) in objects.items()}
+    cats = {"wall", "floor", "ceiling", "window", "door"}
+    pred, ref = sample_objects(moved, cats, 0.02, 0), sample_objects(gt, cats, 0.02, 0)
+    if not len(pred) or not len(ref):
+        return None
+    return fscore_at(pred, ref, 0.05)["fscore"]
+
+
+def _rf(
+    work: Path,
+    seed: int,
+    mount: str,
+    quick: bool,
+    bundle: Path,
+    twin: Path,
+    align: F64,
+    gt_runs: dict[tuple[int, str], Path],
+) -> dict[str, Any]:
+    """Ray-trace the same devices on the twin (moved onto the truth) and the ground truth.
+
+    Receivers inside a closed object of either scene are dropped from both (as ``scenekit
+    run`` does with ``devices.drop_inside``).
+    """
+    from scenekit.fidelity import compare_runs
+    from scenekit.pipeline import points_inside
+    from scenekit.rt.simulate import simulate
+
+    sim = devices(seed, quick)
+    gt_scene = work / f"gt{seed}"
+    if not gt_scene.is_dir():
+        assign(bundle / "ground_truth" / "scene", gt_scene, keep_source=True)
+    aligned = work / f"ta{seed}_{mount}"
+    _transform_scene(twin, aligned, align)
+    pos = np.array(sim["receivers"][0]["positions_m"])
+    bad = {i for d in (aligned, gt_scene) for i, _ in points_inside(d, pos)}
+    sim["receivers"][0]["positions_m"] = [p for i, p in enumerate(pos.tolist()) if i not in bad]
+    key = (seed, json.dumps(sim["receivers"][0]["positions_m"]))
+    if key not in gt_runs:
+        gt_runs[key] = work / f"gtrun{seed}_{mount}"
+        simulate(gt_scene, sim, gt_runs[key], overwrite=True)
+    simulate(aligned, sim, work / f"run{seed}_{mount}", overwrite=True)
+    m = compare_runs(work / f"run{seed}_{mount}", gt_runs[key]).metrics
+    return {
+        "pg_rmse_db": m["path_gain_db"]["rmse"],
+        "top1": m.get("beams", {}).get("top1"),
+        "receivers": len(sim["receivers"][0]["positions_m"]),
+        "receivers_dropped": len(bad),
+    }
+
+
+def _transform_scene(src: Path, dest: Path, t: F64) -> None:
+    """A copy of scene dir ``src`` with every mesh moved by the 4x4 ``t``."""
+    from scenekit.scene.mesh_io import read_mesh
+    from scenekit.scene.scenedir import read_scene_dir, write_scene_dir
+
+    scene = read_scene_dir(src)
+    meshes: dict[str, tuple[Any, Any]] = {}
+    for obj in scene.objects:
+        v, f = read_mesh(src / obj.mesh)
+        moved = v.astype(np.float64) @ t[:3, :3].T + t[:3, 3]
+        meshes[obj.name] = (moved.astype(np.float32), f)
+    write_scene_dir(scene, meshes, dest, overwrite=True)
+
+
+def summary(rows: list[dict[str, Any]]) -> str:
+    """The distribution table (median, p10, p90, n) of every metric."""
+    lines = [f"{'metric':32s} {'median':>9s} {'p10':>9s} {'p90':>9s} {'n':>4s}"]
+    for key, label in METRICS:
+        vals = np.array([r[key] for r in rows if r.get(key) is not None], dtype=np.float64)
+        if not len(vals):
+            lines.append(f"{label:32s} {'-':>9s} {'-':>9s} {'-':>9s} {0:4d}")
+            continue
+        p10, med, p90 = np.percentile(vals, [10, 50, 90])
+        lines.append(f"{label:32s} {med:9.3f} {p10:9.3f} {p90:9.3f} {len(vals):4d}")
+    return "\n".join(lines)
+
+
+def real_bundles(work: Path) -> list[Path]:
+    """Bundles of the real scans in ``../shared/data/real`` (absent folder: none)."""
+    from scenekit.scan.bundle import Extrinsics, PoseSeries, Scan, read_cloud, write_bundle
+
+    out: list[Path] = []
+    koide = REAL / "koide3_small_gicp"
+    if koide.is_dir():
+        scans = [
+            (float(i), read_cloud(koide / f"{n}.ply")) for i, n in enumerate(("target", "source"))
+        ]
+        path = work / "real_koide3_small_gicp"
+        write_bundle(path, scans, None, overwrite=True, generator="bench/generalise.py")
+        out.append(path)
+    office = REAL / "pcl_office"
+    if office.is_dir():
+        from scenekit.o3d import import_open3d
+
+        o3d = import_open3d()
+        for name in ("office1", "five_people"):
+            cloud = o3d.io.read_point_cloud(str(office / f"{name}.pcd"), remove_nan_points=True)
+            pts = np.asarray(cloud.points, dtype=np.float32)
+            # camera frame (x right, y down, z forward) -> base (x forward, y left, z up)
+            q = (0.5, -0.5, 0.5, -0.5)
+            path = work / f"real_pcl_{name}"
+            write_bundle(
+                path,
+                [(0.0, Scan(points=pts))],
+                PoseSeries(
+                    t=np.array([0.0]),
+                    xyz=np.array([[0.0, 0.0, 1.2]]),
+                    quat_xyzw=np.array([[0.0, 0.0, 0.0, 1.0]]),
+                ),
+                lidar_to_base=Extrinsics(rotation_xyzw=q),
+                overwrite=True,
+                capture="terrestrial_scanner",
+                generator="bench/generalise.py",
+            )
+            out.append(path)
+    return out
+
+
+def real_report(bundle: Path, work: Path) -> list[str]:
+    """Plausibility lines of one real bundle's reconstruction (or its one-line error)."""
+    from scenekit.scan.reconstruct import reconstruct
+
+    try:
+        res = reconstruct(bundle, work / f"scene_{bundle.name}", report=True, overwrite=True)
+    except ScenekitError as exc:
+        return [f"error: {exc}"]
+    walls = sum(1 for c, _, _ in res.structure.objects.values() if c == "wall")
+    furn = sum(1 for c, _, _ in res.structure.objects.values() if c == "furniture")
+    head = f"{res.report['points_in']} points, {walls} walls, {furn} furniture"
+    return [head] + [f.line() for f in res.plausibility] or [head, "no findings"]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark; print the per-run rows and the table."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("bundles", nargs="*", type=Path, help="real bundles to check as well")
+    ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--mounts", default="level,tilted")
+    ap.add_argument("--quick", action="store_true", help="fewer rays and RT samples")
+    ap.add_argument("--no-rf", action="store_true", help="skip the ray tracing")
+    ap.add_argument("--no-real", action="store_true", help="skip ../shared/data/real")
+    ap.add_argument("--keep", type=Path, default=None)
+    args = ap.parse_args(argv)
+    work = Path(tempfile.mkdtemp(prefix="scenekit-generalise-")) if args.keep is None else args.keep
+    work.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    rows: list[dict[str, Any]] = []
+    gt_runs: dict[tuple[int, str], Path] = {}
+    try:
+        for seed in range(args.seeds):
+            for mount in args.mounts.split(","):
+                row = one_run(work, seed, mount, args.quick, not args.no_rf, gt_runs)
+                rows.append(row)
+                print(json.dumps(row, default=str), flush=True)
+        print()
+        print(summary(rows))
+        real = [] if args.no_real else real_bundles(work)
+        for bundle in [*real, *args.bundles]:
+            print(f"\nreal: {bundle.name}")
+            for line in real_report(bundle, work):
+                print(f"  {line}")
+        print(f"\n{len(rows)} runs in {time.perf_counter() - t_start:.0f} s", flush=True)
+    finally:
+        if args.keep is None:
+            shutil.rmtree(work, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,248 @@
+"""The varied building family: determinism, reachability, ground truth, missing returns."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from scenekit.errors import ScenekitError
+from scenekit.scan.bundle import Scan, read_bundle, read_cloud, write_cloud
+from scenekit.scan.evaluate import (
+    ate_rmse,
+    fscore_at,
+    opening_scores,
+    room_ceiling_errors,
+    sample_objects,
+)
+from scenekit.scan.geometry import polygon_distance, transform_points
+from scenekit.scan.simulate import SimConfig, effective_config, make_trajectory, simulate_bundle
+from scenekit.scan.varied import make_varied_building
+from scenekit.scene.mesh_io import read_mesh
+from scenekit.scene.scenedir import read_scene_dir
+from scenekit.sensors.lidar import beam_pattern
+
+SMALL = SimConfig(family="varied", seed=0, mount="level", scan_rate_hz=0.3, azimuth_steps=360)
+
+
+@pytest.fixture(scope="module")
+def varied_bundle(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Seed 0 (wing, double-height room, dropped corridor), level mount, about 30 scans."""
+    out = tmp_path_factory.mktemp("varied") / "seed0"
+    simulate_bundle(out, SMALL)
+    return out
+
+
+def _doc(bundle: Path) -> dict[str, object]:
+    doc: dict[str, object] = json.loads((bundle / "ground_truth" / "building.json").read_text())
+    return doc
+
+
+def test_same_seed_same_bytes(tmp_path: Path) -> None:
+    cfg = SMALL.model_copy(update={"max_scans": 3, "mount": "tilted"})
+    simulate_bundle(tmp_path / "a", cfg)
+    simulate_bundle(tmp_path / "b", cfg)
+    files = sorted(
+        p.relative_to(tmp_path / "a") for p in (tmp_path / "a").rglob("*") if p.is_file()
+    )
+    assert len(files) > 20
+    for rel in files:
+        assert (tmp_path / "a" / rel).read_bytes() == (tmp_path / "b" / rel).read_bytes(), rel
+    other = make_varied_building(1)
+    assert len(other.walls) != len(make_varied_building(0).walls) or other.rooms != (
+        make_varied_building(0).rooms
+    )
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_every_room_walked_through(seed: int) -> None:
+    b = make_varied_building(seed)
+    traj = make_trajectory(b, effective_config(SimConfig(family="varied", seed=seed)))  # clearance
+    xy = traj.p[:, :2]
+    for room in b.rooms:
+        poly = np.array(room.polygon)
+        inside = polygon_distance(xy, poly) == 0.0
+        assert inside.sum() > 10, f"seed {seed}: {room.name} never entered"
+
+
+def test_features_across_seeds() -> None:
+    feats = [set(make_varied_building(s).features) for s in range(4)]
+    union = set().union(*feats)
+    for f in (
+        "dropped_corridor_ceiling",
+        "double_height_room",
+        "drywall_partitions",
+        "concrete_partitions",
+        "windows_to_open_land",
+        "windows_facing_facades",
+        "door_flush",
+        "door_recessed",
+        "door_glass",
+        "tables",
+        "shelves",
+        "column",
+    ):
+        assert f in union, f
+    assert any(f.startswith("non_manhattan_wing_") for f in union)
+    assert any("non_manhattan" not in " ".join(f) for f in feats)  # seed 3: no wing
+
+
+def test_per_room_heights_and_non_manhattan_walls(varied_bundle: Path) -> None:
+    doc = _doc(varied_bundle)
+    rooms = doc["rooms"]
+    assert isinstance(rooms, list)
+    heights = {r["name"]: r["ceiling_z"] for r in rooms}
+    assert heights["corridor"] <= 2.6
+    assert max(heights.values()) >= 5.2  # the double-height room
+    assert len(set(heights.values())) >= 4
+    gt = read_scene_dir(varied_bundle / "ground_truth" / "scene")
+    ceilings = {
+        round(
+            float(read_mesh(varied_bundle / "ground_truth" / "scene" / o.mesh)[0][:, 2].mean()), 3
+        )
+        for o in gt.objects
+        if o.category == "ceiling"
+    }
+    assert {round(h, 3) for h in heights.values()} == ceilings
+    walls = doc["walls"]
+    assert isinstance(walls, list)
+    angles = [abs(np.degrees(np.arctan2(w["direction"][1], w["direction"][0]))) % 90 for w in walls]
+    oblique = [a for a in angles if 1.0 < a < 89.0]
+    assert len(oblique) >= 4 and all(15 <= min(a, 90 - a) <= 40 for a in oblique)
+    # the ceiling metric reads the GT's own ceilings back exactly
+    objs = {
+        o.name: (
+            o.category,
+            *map(np.asarray, read_mesh(varied_bundle / "ground_truth/scene" / o.mesh)),
+        )
+        for o in gt.objects
+    }
+    errs = room_ceiling_errors(doc, objs)
+    assert errs["max_abs_m"] < 1e-6 and errs["covered"] == 1.0
+
+
+def test_gt_scene_materials(varied_bundle: Path) -> None:
+    doc = _doc(varied_bundle)
+    gt = read_scene_dir(varied_bundle / "ground_truth" / "scene")
+    cats = {o.category for o in gt.objects}
+    assert {"wall", "floor", "ceiling", "window", "door", "furniture"} <= cats
+    walls = doc["walls"]
+    assert isinstance(walls, list)
+    for k, w in enumerate(walls):
+        obj = gt.object(f"wall_{k:03d}")
+        assert obj.material is not None and obj.provenance is not None
+        assert obj.provenance.decided_by == "source"
+        assert obj.material.itu_type == w["itu"]
+        assert obj.material.thickness_m == pytest.approx(w["thickness"])
+        if w["itu"] == "plasterboard":
+            assert 0.10 <= w["thickness"] <= 0.15
+        else:
+            assert 0.20 <= w["thickness"] <= 0.30
+    doors = [o for o in gt.objects if o.category == "door"]
+    assert any(o.material is not None and o.material.itu_type == "glass" for o in doors)
+    leaves = {op.get("leaf") for w in walls for op in w["openings"] if op["kind"] == "door"}
+    assert {"open", "flush", "recessed", "glass"} <= leaves
+    # open doorways have a lintel: the wall above the door is in the radio scene
+    opening = next(op for w in walls for op in w["openings"] if op.get("leaf") == "open")
+    assert opening["z1"] < 2.2
+
+
+def test_missing_returns_through_windows_to_open_land(varied_bundle: Path) -> None:
+    b = read_bundle(varied_bundle)
+    assert b.ground_truth is not None
+    sensor = b.meta.get("sensor", {}) if isinstance(b.meta, dict) else {}
+    beams, steps = int(sensor.get("beams", 16)), int(sensor.get("azimuth_steps", 360))
+    assert sensor.get("organised") is True
+    dirs, _ = beam_pattern(beams, steps, (sensor["fov_down_deg"], sensor["fov_up_deg"]))
+    windows = [
+        (np.array(w["origin"]), np.array(w["direction"]), op)
+        for w in _doc(varied_bundle)["walls"]  # type: ignore[attr-defined]
+        for op in w["openings"]
+        if op["kind"] == "window" and op.get("outside") == "open"
+    ]
+    assert windows
+    t_bs = b.lidar_to_base.matrix()
+    gt = b.ground_truth.matrices()
+    through = 0
+    for i in range(0, len(b.scans), 3):
+        scan = b.scan(i)
+        assert scan.ring is not None and scan.azimuth_index is not None
+        seen = np.zeros(beams * steps, dtype=bool)
+        seen[scan.ring.astype(int) * steps + scan.azimuth_index.astype(int)] = True
+        assert 0 < seen.sum() < len(seen)
+        t_ws = gt[i] @ t_bs
+        d = dirs[~seen] @ t_ws[:3, :3].T
+        o = t_ws[:3, 3]
+        for wo, wd, op in windows:
+            n = np.array([-wd[1], wd[0]])
+            den = d[:, :2] @ n
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t = ((wo - o[:2]) @ n) / den
+            p = o + t[:, None] * d
+            u = (p[:, :2] - wo) @ wd
+            hit = (t > 0) & (t < 30) & (u > op["u0"]) & (u < op["u1"])
+            hit &= (p[:, 2] > op["z0"]) & (p[:, 2] < op["z1"])
+            through += int(hit.sum())
+    assert through > 50
+
+
+def test_ring_index_round_trip_and_old_npz(tmp_path: Path) -> None:
+    pts = np.random.default_rng(0).normal(size=(5, 3)).astype(np.float32)
+    write_cloud(tmp_path / "old.npz", Scan(points=pts))
+    old = read_cloud(tmp_path / "old.npz")
+    assert old.ring is None and old.azimuth_index is None
+    ring = np.array([0, 1, 2, 3, 15], dtype=np.int16)
+    az = np.array([0, 5, 9, 700, 719], dtype=np.int16)
+    write_cloud(tmp_path / "new.npz", Scan(points=pts, ring=ring, azimuth_index=az))
+    new = read_cloud(tmp_path / "new.npz")
+    assert new.ring is not None and new.azimuth_index is not None
+    assert np.array_equal(new.ring, ring) and np.array_equal(new.azimuth_index, az)
+
+
+def test_reconstruct_smoke_records(varied_bundle: Path, tmp_path: Path) -> None:
+    """Reconstruct the small varied bundle and record what comes out (no targets asserted)."""
+    from scenekit.scan.reconstruct import jsonable, reconstruct
+
+    doc = _doc(varied_bundle)
+    record: dict[str, object] = {}
+    try:  # no --report: its unbounded Chamfer queries take minutes on a far-off twin
+        res = reconstruct(varied_bundle, tmp_path / "scene")
+    except ScenekitError as exc:  # a one-line user error is an outcome worth recording
+        record["error"] = str(exc)
+        assert "\n" not in str(exc)
+    else:
+        b = read_bundle(varied_bundle)
+        assert b.ground_truth is not None
+        ate, align = ate_rmse(res.alignment.poses[:, :3, 3], b.ground_truth.matrices()[:, :3, 3])
+        gt_dir = varied_bundle / "ground_truth" / "scene"
+        gt = {
+            o.name: (
+                o.category,
+                read_mesh(gt_dir / o.mesh)[0].astype(np.float64),
+                read_mesh(gt_dir / o.mesh)[1],
+            )
+            for o in read_scene_dir(gt_dir).objects
+        }
+        moved = {
+            k: (c, transform_points(align, v), f) for k, (c, v, f) in res.structure.objects.items()
+        }
+        cats = {"wall", "floor", "ceiling", "window", "door"}
+        fs = fscore_at(sample_objects(moved, cats, 0.02), sample_objects(gt, cats, 0.02))
+        found = []
+        for wall in res.structure.walls:
+            for kind, r in wall.openings:
+                a = wall.origin + r.u0 * wall.direction + np.array([0, 0, r.z0])
+                c = wall.origin + r.u1 * wall.direction + np.array([0, 0, r.z1])
+                found.append((kind, transform_points(align, np.stack([a, c]))))
+        record.update(
+            ate_m=ate,
+            fscore_5cm=fs["fscore"],
+            ceilings=room_ceiling_errors(doc, res.structure.objects, align),
+            openings=opening_scores(doc, found),
+            plausibility=[f.line() for f in res.plausibility],
+        )
+        assert ate < 0.5
+    (tmp_path / "record.json").write_text(json.dumps(jsonable(record), indent=1))
+    print(json.dumps(jsonable(record), indent=1))
