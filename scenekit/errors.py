@@ -44,14 +44,17 @@ class ScenekitError(Exception):
         return loc
 
     def one_line(self) -> str:
-        """The message as the CLI prints it: ``where: what (hint)``."""
+        """The message as the CLI prints it: ``where: what; hint``, always one line (line
+        breaks and other control characters from a file or a library are escaped)."""
         text = self.message
         loc = self.location()
         if loc:
             text = f"{loc}: {text}"
         if self.hint:
             text = f"{text}; {self.hint}"
-        return text
+        if text.isprintable():
+            return text
+        return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 class ConfigError(ScenekitError):

@@ -7,9 +7,13 @@ import re
 import tomllib
 from collections.abc import Iterable
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
+
+from pydantic import BaseModel
 
 from scenekit.errors import ConfigError, ScenekitError
+
+M = TypeVar("M", bound=BaseModel)
 
 MAX_TOML_BYTES = 1024 * 1024
 """Largest data file we parse [bytes]; ours are a few KiB."""
@@ -107,3 +111,58 @@ def key_path(loc: Iterable[object]) -> str:
         text = str(part)
         parts.append(text if text.isprintable() and text else json.dumps(text))
     return ".".join(parts)
+
+
+def validation_error(
+    exc: Any,
+    fields: Iterable[str],
+    *,
+    path: Path | None,
+    section: str | None = None,
+    error: type[ScenekitError] = ConfigError,
+) -> ScenekitError:
+    """The first problem of a pydantic ``ValidationError`` as one line: where (``section``
+    and the key path), what, and for an unknown key the closest valid one (did you mean)."""
+    import difflib
+
+    err = exc.errors()[0]
+    loc = key_path(err["loc"])
+    where = f"[{section}] " if section else ""
+    if err["type"] == "extra_forbidden":
+        names = sorted(fields)
+        guess = difflib.get_close_matches(str(err["loc"][-1]), names, n=1)
+        hint = f'did you mean "{guess[0]}"?' if guess else f"valid keys: {', '.join(names)}"
+        return error(f'{where}unknown key "{loc}"', path=path, hint=hint)
+    msg = str(err["msg"]).removeprefix("Value error, ")
+    return error(f"{where}{loc}: {msg}", path=path)
+
+
+def load_model(
+    path: Path,
+    model: type[M],
+    *,
+    what: str = "config file",
+    section: str | None = None,
+) -> M:
+    """Read TOML ``path`` (bounded, UTF-8, one-line syntax errors) and validate it as
+    ``model``; the one config loader (lint, reconstruct, simulate, pipeline, checker)."""
+    from pydantic import ValidationError
+
+    data = load_toml(Path(path), what)
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        loc = exc.errors()[0]["loc"]
+        keys = _model_keys(model, [str(p) for p in loc[:-1]])
+        raise validation_error(exc, keys, path=Path(path), section=section) from None
+
+
+def _model_keys(model: type[BaseModel], parents: list[str]) -> list[str]:
+    """The valid keys of the (nested) table at ``parents`` of ``model``."""
+    for part in parents:
+        field = model.model_fields.get(part)
+        sub = getattr(field, "annotation", None) if field is not None else None
+        if not (isinstance(sub, type) and issubclass(sub, BaseModel)):
+            break
+        model = sub
+    return [info.alias or name for name, info in model.model_fields.items()]

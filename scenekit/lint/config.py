@@ -24,8 +24,6 @@ The command line wins over the file: ``--select`` replaces ``select``; ``--ignor
 
 from __future__ import annotations
 
-import difflib
-import tomllib
 from pathlib import Path
 from typing import Any, Literal
 
@@ -89,14 +87,11 @@ def _fields() -> list[str]:
 
 
 def _one_line(exc: ValidationError, source: Path) -> ConfigError:
-    err = exc.errors()[0]
-    loc = ".".join(str(p) for p in err["loc"]) or "tool.scenekit.lint"
-    if err["type"] == "extra_forbidden":
-        guess = difflib.get_close_matches(str(err["loc"][0]), _fields(), n=1)
-        hint = f'did you mean "{guess[0]}"?' if guess else f"valid keys: {', '.join(_fields())}"
-        return ConfigError(f'[tool.scenekit.lint] unknown key "{loc}"', path=source, hint=hint)
-    msg = str(err["msg"]).removeprefix("Value error, ")
-    return ConfigError(f"[tool.scenekit.lint] {loc}: {msg}", path=source)
+    from scenekit.tomlfile import validation_error
+
+    found = validation_error(exc, _fields(), path=source, section="tool.scenekit.lint")
+    assert isinstance(found, ConfigError)
+    return found
 
 
 def parse_config(table: dict[str, Any], source: Path) -> LintConfig:
@@ -112,15 +107,9 @@ def parse_config(table: dict[str, Any], source: Path) -> LintConfig:
 
 
 def _read_toml(path: Path) -> dict[str, Any]:
-    try:
-        with path.open("rb") as fh:
-            return tomllib.load(fh)
-    except FileNotFoundError:
-        raise ConfigError("config file not found", path=path) from None
-    except OSError as exc:
-        raise ConfigError(f"cannot read config: {exc.strerror}", path=path) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"malformed TOML: {exc}", path=path) from None
+    from scenekit.tomlfile import load_toml
+
+    return load_toml(path, "config file")
 
 
 def _lint_table(data: dict[str, Any], path: Path, *, top_level_ok: bool) -> dict[str, Any] | None:

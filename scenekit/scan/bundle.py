@@ -207,6 +207,8 @@ class Bundle:
 def _check_cloud(points: npt.NDArray[Any], path: Path, scan_index: int | None) -> F32:
     where = f" (scan {scan_index})" if scan_index is not None else ""
     arr = np.asarray(points)
+    if arr.dtype.kind not in "fiub":
+        raise BundleError(f"points must be numbers, not {arr.dtype}{where}", path=path)
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise BundleError(f"points must be an (N,3) array, got shape {arr.shape}{where}", path=path)
     if arr.shape[0] == 0:
@@ -256,7 +258,11 @@ def read_cloud(path: Path, *, scan_index: int | None = None) -> Scan:
     ``azimuth_index``), PLY, PCD or KITTI ``.bin``."""
     path = Path(path)
     where = f" (scan {scan_index})" if scan_index is not None else ""
-    if not path.is_file():
+    try:
+        found = path.is_file()
+    except OSError as exc:  # a name longer than the OS allows
+        raise BundleError(f"cannot open scan file{where}: {exc.strerror}", path=path) from None
+    if not found:
         raise BundleError(f"scan file not found{where}", path=path)
     suffix = path.suffix.lower()
     intensity: npt.NDArray[Any] | None = None
@@ -325,6 +331,10 @@ def read_cloud(path: Path, *, scan_index: int | None = None) -> Scan:
         if arr is None:
             extras.append(None)
             continue
+        if np.asarray(arr).dtype.kind not in "fiub":
+            raise BundleError(
+                f"{name} must be numbers, not {np.asarray(arr).dtype}{where}", path=path
+            )
         arr = np.asarray(arr, dtype=np.float32).reshape(-1)
         if arr.shape[0] != n:
             raise BundleError(f"{name} has {arr.shape[0]} values for {n} points{where}", path=path)
@@ -518,13 +528,21 @@ def _read_scans_csv(root: Path) -> list[ScanRecord]:
 
 
 def _extrinsics(doc: dict[str, Any], key: str, path: Path) -> Extrinsics:
-    section = doc.get("extrinsics", {}).get(key)
+    table = doc.get("extrinsics", {})
+    if not isinstance(table, dict):
+        raise BundleError("[extrinsics] must be a table of sensor tables", path=path)
+    section = table.get(key)
     if section is None:
         return Extrinsics()
+    if not isinstance(section, dict):
+        raise BundleError(
+            f"[extrinsics.{key}] must be a table (translation = [x, y, z], rotation_xyzw = [...])",
+            path=path,
+        )
     try:
         t = tuple(float(x) for x in section.get("translation", (0.0, 0.0, 0.0)))
         q = tuple(float(x) for x in section.get("rotation_xyzw", (0.0, 0.0, 0.0, 1.0)))
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise BundleError(f"[extrinsics.{key}] is not numeric: {exc}", path=path) from None
     if len(t) != 3 or len(q) != 4 or not all(map(math.isfinite, t + q)):
         raise BundleError(

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from scenekit.errors import ConfigError
+from scenekit.tomlfile import load_model
 
 __all__ = [
     "AlignConfig",
@@ -92,6 +91,19 @@ class StructureConfig(_Section):
     ransac_iterations: int = Field(400, ge=10)
     min_plane_points: int = Field(150, ge=10)
     max_planes: int = Field(60, ge=1)
+    max_plane_failures: int = Field(
+        30,
+        ge=1,
+        description="RANSAC rounds whose inliers disagree in normal (clutter) before the plane "
+        "search stops; after 5 it goes on only while plane_search_rest_share is unexplained",
+    )
+    plane_search_rest_share: float = Field(
+        0.1,
+        ge=0,
+        le=1,
+        description="share of the cloud still off every plane that keeps the search going "
+        "past 5 failed rounds (a large storey's last walls come after its table tops)",
+    )
     normal_tol_deg: float = Field(
         30.0, gt=0, le=90, description="plane inliers' normals within [deg]"
     )
@@ -223,17 +235,4 @@ def load_config(path: Path | None) -> ReconstructConfig:
     """Read a TOML config (sections ``[align]``, ``[clean]``, ``[structure]``); None -> defaults."""
     if path is None:
         return ReconstructConfig()
-    path = Path(path)
-    try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError("config file not found", path=path) from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"invalid TOML: {exc}", path=path) from None
-    try:
-        return ReconstructConfig.model_validate(doc)
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        where = ".".join(str(x) for x in err["loc"])
-        msg = "unknown key" if err["type"] == "extra_forbidden" else err["msg"]
-        raise ConfigError(f"{where}: {msg}", path=path) from None
+    return load_model(Path(path), ReconstructConfig, what="reconstruct config")

@@ -22,18 +22,10 @@ from .support import budget, outcome, toml_text
 
 SAMPLE = Path(__file__).resolve().parents[2] / "samples" / "sim_office_bundle"
 
-KNOWN_CRASHES: frozenset[tuple[str, str]] = frozenset(
-    {
-        ("AttributeError", "scenekit.scan.bundle._extrinsics"),
-        ("OverflowError", "scenekit.scan.bundle._extrinsics"),
-        ("ValueError", "scenekit.scan.bundle._check_cloud"),
-        ("ValueError", "scenekit.scan.bundle.read_cloud"),
-        ("OSError", "scenekit.scan.bundle.read_cloud"),
-    }
-)
-"""Crashes of the bundle reader found by this fuzzer and not fixed here (scenekit/scan is being
-rewritten in another change): (exception type, innermost scenekit function). They are counted
-and listed in the run's summary; :func:`test_known_crashes` keeps their reproducers."""
+KNOWN_CRASHES: frozenset[tuple[str, str]] = frozenset()
+"""Crashes of the bundle reader still open: (exception type, innermost scenekit function).
+The five the fuzzer found (extrinsics not tables or overflowing, string arrays in an NPZ, a
+file name longer than the OS allows) are fixed; :func:`test_known_crashes` keeps them."""
 
 SCALARS: st.SearchStrategy[Any] = st.one_of(
     st.integers(-(2**70), 2**70),
@@ -302,13 +294,9 @@ KNOWN_REPRODUCERS: dict[str, dict[str, str | bytes | None]] = {
 }
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="bundle reader crashes found by the fuzzer; scenekit/scan is being rewritten elsewhere",
-)
 @pytest.mark.parametrize("case", sorted(KNOWN_REPRODUCERS))
 def test_known_crashes(case: str, tmp_path: Path) -> None:
-    """Each known crash, as the one-line BundleError it should become (xfail until fixed)."""
+    """Each crash the fuzzer found is now a one-line BundleError."""
     files: dict[str, str | bytes | None] = {
         "bundle.toml": _GOOD_TOML,
         "scans.csv": _ONE_SCAN,

@@ -159,9 +159,6 @@ def test_pipeline_error_str_names_the_file(tmp_path: Path) -> None:
     assert str(info.value).startswith(str(path))
 
 
-@pytest.mark.xfail(
-    strict=False, reason="lint crash found by the fuzzer; scenekit/lint is edited in another change"
-)
 def test_lint_config_not_utf8(tmp_path: Path) -> None:
     """A lint config that is not UTF-8 raises UnicodeDecodeError (tomllib) instead of ConfigError."""
     path = tmp_path / "lint.toml"
@@ -190,9 +187,6 @@ def test_pipeline_reference_to_a_folder(tmp_path: Path) -> None:
         parse_pipeline_config({"schema_version": 1, "reconstruct": ""}, tmp_path)
 
 
-@pytest.mark.xfail(
-    strict=False, reason="lint crash found by the fuzzer; scenekit/lint is edited in another change"
-)
 def test_lint_config_control_character_key() -> None:
     """A lint config key ``"\\r"`` is echoed raw into the error (two lines on a terminal)."""
     with pytest.raises(ConfigError) as info:
@@ -200,9 +194,6 @@ def test_lint_config_control_character_key() -> None:
     check_one_line(info.value)
 
 
-@pytest.mark.xfail(
-    strict=False, reason="scan crash found by the fuzzer; scenekit/scan is rewritten elsewhere"
-)
 @pytest.mark.parametrize("case", ["folder", "name-too-long", "control-character-key"])
 def test_reconstruct_config_crashes(case: str, tmp_path: Path) -> None:
     """The reconstruct config loader: IsADirectoryError, OSError ENAMETOOLONG, a raw "\\r"."""

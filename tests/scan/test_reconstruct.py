@@ -162,7 +162,7 @@ def test_structure_is_deterministic(small_scene: tuple[Path, ReconstructResult])
 def test_config_rejects_unknown_keys(tmp_path: Path) -> None:
     cfg = tmp_path / "c.toml"
     cfg.write_text("[structure]\nransac_distance_m = 0.03\nbogus = 1\n")
-    with pytest.raises(ConfigError, match=r"c\.toml: structure\.bogus: unknown key"):
+    with pytest.raises(ConfigError, match=r'c\.toml: unknown key "structure\.bogus"; valid keys'):
         load_config(cfg)
     cfg.write_text("[align]\nscan_voxel_m = -1\n")
     with pytest.raises(ConfigError, match=r"align\.scan_voxel_m"):
@@ -205,7 +205,7 @@ def test_cli_simulate_and_reconstruct_errors(tmp_path: Path) -> None:
         app, ["reconstruct", str(bundle), "-o", str(tmp_path / "s"), "--config", str(bad)]
     )
     assert res.exit_code == 2
-    assert "clean.voxel: unknown key" in res.output
+    assert 'unknown key "clean.voxel"; did you mean "voxel_m"?' in res.output
     assert not (tmp_path / "s").exists()
     res = runner.invoke(app, ["reconstruct", str(tmp_path / "nope"), "-o", str(tmp_path / "s")])
     assert res.exit_code == 2 and "scan bundle folder not found" in res.output
