@@ -82,14 +82,24 @@ def rpe(est_poses: F64, gt_poses: F64) -> tuple[float, float]:
     return float(np.sqrt((tr**2).mean())), float(np.sqrt((rot**2).mean()))
 
 
+DISTANCE_CAP_M = 2.0
+"""Largest point-to-surface distance the cloud metrics count [m]."""
+
+
 def cloud_metrics(
     pred: F64, ref: F64, thresholds: tuple[float, ...] = (0.02, 0.05)
 ) -> dict[str, float]:
-    """Accuracy (pred->ref), completeness (ref->pred), Chamfer [m], F-scores, Hausdorff 95 %."""
+    """Accuracy (pred->ref), completeness (ref->pred), Chamfer [m], F-scores, Hausdorff 95 %.
+
+    Distances are capped at :data:`DISTANCE_CAP_M` (a wall missing entirely counts that
+    much): unbounded neighbour queries take minutes when a twin and its truth are metres
+    apart in places, and a bounded one gives the same F-scores.
+    """
     from scipy.spatial import cKDTree
 
-    d_pr = cKDTree(ref).query(pred, workers=-1)[0]
-    d_rp = cKDTree(pred).query(ref, workers=-1)[0]
+    cap = DISTANCE_CAP_M
+    d_pr = np.minimum(cKDTree(ref).query(pred, distance_upper_bound=cap, workers=-1)[0], cap)
+    d_rp = np.minimum(cKDTree(pred).query(ref, distance_upper_bound=cap, workers=-1)[0], cap)
     out = {
         "accuracy_m": float(d_pr.mean()),
         "completeness_m": float(d_rp.mean()),

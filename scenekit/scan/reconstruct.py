@@ -23,6 +23,7 @@ from scenekit.scan.align import (
 )
 from scenekit.scan.bundle import Bundle, read_bundle
 from scenekit.scan.config import CleanConfig, ReconstructConfig, StructureConfig
+from scenekit.scan.empty_rays import empty_rays
 from scenekit.scan.evidence import object_evidence, wall_intensity
 from scenekit.scan.geometry import F64, I64, transform_points
 from scenekit.scan.plausibility import PlausibilityFinding, check_structure
@@ -243,9 +244,12 @@ def evaluate(
             rep["cloud_vs_gt_mesh"] = cloud_metrics(cloud, seen)
     building = bundle.gt_dir / "building.json"
     if building.is_file():
-        rep["openings"] = opening_metrics(
-            json.loads(building.read_text(encoding="utf-8")), result.structure, align_t
-        )
+        from scenekit.scan.evaluate import room_ceiling_errors
+
+        truth = json.loads(building.read_text(encoding="utf-8"))
+        rep["openings"] = opening_metrics(truth, result.structure, align_t)
+        if truth.get("rooms"):
+            rep["room_ceilings"] = room_ceiling_errors(truth, objs, align_t)
     if out_png is not None:
         plot_plan(
             out_png,
@@ -401,13 +405,31 @@ def _reconstruct(
         sel = np.sort(rng.choice(len(gcloud.points), size=n_rays, replace=False))
         plane_pts, plane_org = voxel_average(pts, cfg.structure.plane_voxel_m, origins)
         assert plane_org is not None
+        ray_o = gcloud.origins[gcloud.scan_id[sel]]
+        ray_p = gcloud.points[sel]
+        # organised scans also tell which rays came back empty (windows to open land)
+        empty = (
+            empty_rays(
+                bundle.meta.get("sensor", {}),
+                alignment.sensor_poses(),
+                scans,
+                max_rays=n_rays // 2,
+                seed=cfg.structure.seed,
+            )
+            if has_views and not bundle.registered
+            else None
+        )
+        n_empty = 0 if empty is None else len(empty[0])
+        if empty is not None:
+            ray_o = np.concatenate([ray_o, empty[0]])
+            ray_p = np.concatenate([ray_p, empty[1]])
         try:
             structure = extract_structure(
                 plane_pts,
                 cfg.structure,
                 view_origins=plane_org if has_views else None,
-                ray_origins=gcloud.origins[gcloud.scan_id[sel]] if has_views else None,
-                ray_points=gcloud.points[sel] if has_views else None,
+                ray_origins=ray_o if has_views else None,
+                ray_points=ray_p if has_views else None,
             )
         except ScenekitError as exc:
             _no_storey(bundle, pts, cfg, exc)
@@ -488,6 +510,17 @@ def _reconstruct(
         "floor_z_m": structure.floor_z,
         "ceiling_z_m": structure.ceiling_z,
         "ceiling_inferred": structure.ceiling_inferred,
+        "empty_rays": n_empty,
+        "rooms": [
+            {
+                "ceiling": name,
+                "area_m2": round(r.area_m2, 2),
+                "ceiling_z_m": round(r.ceiling_z, 3),
+                "inferred": r.inferred,
+                "coverage": round(r.coverage, 3),
+            }
+            for name, r in structure.rooms
+        ],
         "plausibility": [f.to_json() for f in findings],
         "walls": [
             {

@@ -36,6 +36,7 @@ from scenekit.scan.geometry import (
     wall_quad,
     wall_rectangles,
 )
+from scenekit.scan.rooms import RoomModel, room_plan
 
 __all__ = ["Structure", "WallModel", "extract_structure"]
 
@@ -65,6 +66,8 @@ class WallModel:
     openings: list[tuple[str, Rect]] = field(default_factory=list)
     exterior: bool | None = None
     """Whether the wall bounds the building (floor on one side only); None: not decided."""
+    top_z: float | None = None
+    """Height the wall rises to [m]: the higher ceiling of the rooms on its two sides."""
 
     @property
     def direction(self) -> F64:
@@ -103,6 +106,8 @@ class Structure:
     """Highest sensor position [m] (from the view origins)."""
     wall_top_z: float | None = None
     """Highest wall return inside the building [m] (99.5th percentile of the wall planes)."""
+    rooms: list[tuple[str, RoomModel]] = field(default_factory=list)
+    """The rooms of the plan and their ceilings (object name of the ceiling over each)."""
 
 
 def _horizontal(v: F64) -> F64:
@@ -143,7 +148,15 @@ def _ransac_planes(
     remaining = np.arange(len(points))
     out: list[tuple[F64, float, npt.NDArray[np.int64]]] = []
     failures = 0
-    while len(remaining) >= cfg.min_plane_points and len(out) < cfg.max_planes and failures < 5:
+    # a few failed rounds (clutter) end the search, unless much of the cloud is still
+    # unexplained: a large storey's last walls come after its table tops
+    rest_needed = cfg.plane_search_rest_share * len(points)
+    while (
+        len(remaining) >= cfg.min_plane_points
+        and len(out) < cfg.max_planes
+        and failures < cfg.max_plane_failures
+        and (failures < 5 or len(remaining) > rest_needed)
+    ):
         cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points[remaining]))
         model, inl = ransac_plane(cloud, cfg.ransac_distance_m, cfg.ransac_iterations)
         a, b, c, d = (float(x) for x in model)
@@ -162,13 +175,30 @@ def _ransac_planes(
     return out
 
 
-def _dominant_yaw(faces: list[tuple[F64, int]]) -> tuple[float, float]:
-    """Dominant wall axis angle [rad] in [0, pi/2) and the weight share near it (any tolerance later)."""
-    ang = np.array([np.arctan2(n[1], n[0]) for n, _ in faces])
+def _dominant_yaw(
+    faces: list[tuple[F64, int]], tol: float = np.radians(6.0)
+) -> tuple[float, float]:
+    """Dominant wall axis angle [rad] in [0, pi/2) and the weight share near it.
+
+    The axis most wall area agrees with (within ``tol``), then the weighted mean of the
+    faces near it: a wing built at 28 deg to the main block must not pull the main axes off
+    (a mean over every face would), nor be snapped onto them.
+    """
+    ang = np.array([np.arctan2(n[1], n[0]) for n, _ in faces]) % (np.pi / 2)
     w = np.array([c for _, c in faces], dtype=float)
-    z = (w * np.exp(4j * ang)).sum()
+
+    def gap(a: F64, b: float) -> F64:
+        d = np.abs(a - b) % (np.pi / 2)
+        result: F64 = np.minimum(d, np.pi / 2 - d)
+        return result
+
+    support = [float(w[gap(ang, a) < tol].sum()) for a in ang]
+    best = float(ang[int(np.argmax(support))])
+    near = gap(ang, best) < tol
+    z = (w[near] * np.exp(4j * ang[near])).sum()
     yaw = float(np.angle(z) / 4.0) % (np.pi / 2)
-    return yaw, float(abs(z) / w.sum())
+    share = float(w[gap(ang, yaw) < tol].sum() / w.sum())
+    return yaw, share
 
 
 def _split_face(normal: F64, pts: F64, cfg: StructureConfig, origins: F64 | None) -> list[_Face]:
@@ -222,6 +252,48 @@ def _is_exterior(wall: WallModel, floor: cKDTree | None, probe_m: float = 0.6) -
     if max(sides) < 0.2:
         return None
     return min(sides) < 0.2
+
+
+def _levels(
+    z_plane: float, idx: npt.NDArray[np.int64], points: F64, min_points: int, gap_m: float = 0.04
+) -> list[tuple[float, npt.NDArray[np.int64]]]:
+    """A horizontal RANSAC plane split into its height levels [m].
+
+    A plane tilted within the tolerance can take inliers from two ceilings a few cm apart in
+    rooms metres apart (3.10 m here, 3.35 m there); its inliers then fall into separate
+    height clusters, each a level of its own at its median height. One cluster: unchanged.
+    """
+    z = points[idx, 2]
+    order = np.argsort(z, kind="stable")
+    cuts = np.flatnonzero(np.diff(z[order]) > gap_m) + 1
+    if len(cuts) == 0:
+        return [(z_plane, idx)]
+    parts = [p for p in np.split(order, cuts) if len(p) >= min_points]
+    if len(parts) <= 1:
+        return [(z_plane, idx)]
+    return [(float(np.median(z[p])), np.sort(idx[p])) for p in parts]
+
+
+def _floor_height(
+    big: list[tuple[float, npt.NDArray[np.int64]]],
+    points: F64,
+    sensor_z: float | None,
+    view_origins: F64 | None,
+) -> float:
+    """The floor [m]: the plane below the sensor the robot stands on (most returns under its
+    path), not merely the lowest one (terrain outside, seen through windows, can be lower)."""
+    below = [(z, idx) for z, idx in big if sensor_z is None or z < sensor_z]
+    if view_origins is None or len(below) == 1:
+        return min(z for z, _ in below)
+    path = cKDTree(np.unique(np.round(view_origins[:, :2], 1), axis=0))
+    best: tuple[int, float] | None = None
+    for z, idx in below:
+        near = path.query(points[idx, :2], distance_upper_bound=1.0)[0]
+        under = int(np.isfinite(near).sum())
+        if best is None or under > best[0] or (under == best[0] and z < best[1]):
+            best = (under, z)
+    assert best is not None
+    return best[1]
 
 
 def _wall_top(
@@ -284,6 +356,24 @@ def _ceiling(
         z = max(z, sensor_z + cfg.ceiling_above_sensor_m)
     why = f"no ceiling plane seen above the sensor; put at {z:.2f} m from " + ", ".join(parts)
     return z, why
+
+
+def _local_ceiling(
+    face: _Face, high: list[tuple[float, cKDTree]], need_top: float, cover_z: float
+) -> tuple[float, float]:
+    """(height a face must reach, height its top coverage is measured at) [m]: below the
+    lowest ceiling plane seen within 0.6 m of the face; the storey-wide values otherwise."""
+    if not high:
+        return need_top, cover_z
+    n = max(2, int(np.ceil((face.u1 - face.u0) / 0.5)) + 1)
+    d = np.array([-face.normal[1], face.normal[0]])
+    base = face.normal[:2] * face.offset
+    line = base[None, :] + np.linspace(face.u0, face.u1, n)[:, None] * d[None, :]
+    near = [z for z, tree in high if any(len(h) for h in tree.query_ball_point(line, 0.6))]
+    if not near:
+        return need_top, cover_z
+    z = min(near)
+    return min(need_top, z - 0.35), min(cover_z, z - 0.5)
 
 
 def _top_coverage(face: _Face, z_top: float, bin_m: float = 0.2) -> float:
@@ -682,7 +772,7 @@ def extract_structure(
     used = np.zeros(len(points), dtype=bool)
     for n, off, idx in planes:
         if abs(n[2]) > cos_v:
-            horizontal.append((off / n[2], idx))
+            horizontal.extend(_levels(off / n[2], idx, points, cfg.min_plane_points // 3))
         elif abs(n[2]) < sin_v:
             vertical.append((_horizontal(n), idx))
     big = [(z, idx) for z, idx in horizontal if len(idx) >= 3 * cfg.min_plane_points]
@@ -693,7 +783,7 @@ def extract_structure(
             "found no floor plane below the sensor in the cloud",
             hint="is Z up? lower structure.min_plane_points",
         )
-    floor_z = min(below)
+    floor_z = _floor_height(big, points, sensor_z, view_origins)
     floor_pts = np.concatenate([points[idx] for z, idx in horizontal if abs(z - floor_z) < 0.05])
     # the building: where its floor is (outdoor returns seen through windows are not walls)
     inside_lo = np.percentile(floor_pts[:, :2], 0.5, axis=0) - 0.5
@@ -703,12 +793,19 @@ def extract_structure(
     for z, idx in horizontal:
         if abs(z - floor_z) < 0.05 or abs(z - ceiling_z) < 0.05:
             used[idx] = True
-    # walls must reach the ceiling; under an inferred one, rise well above the sensor instead
+    # walls must reach the ceiling over them; under an inferred one, rise well above the
+    # sensor instead. Rooms differ in height: a face is held to the lowest ceiling plane
+    # seen next to it (a corridor's dropped ceiling), not to the storey's highest.
     if ceiling_inferred is None or sensor_z is None:
         need_top, cover_z = ceiling_z - 0.35, ceiling_z - 0.5
     else:
         need_top = sensor_z + cfg.ceiling_above_sensor_m
         cover_z = sensor_z
+    high = [
+        (z, cKDTree(points[idx, :2]))
+        for z, idx in big
+        if z > floor_z + 2.1 and (sensor_z is None or z >= sensor_z + cfg.ceiling_above_sensor_m)
+    ]
     # Manhattan snapping of wall normals
     manhattan = False
     yaw = 0.0
@@ -740,11 +837,12 @@ def extract_structure(
         for face in _split_face(
             n, points[idx], cfg, None if view_origins is None else view_origins[idx]
         ):
-            tall = face.z1 >= need_top and face.z1 - face.z0 >= cfg.min_wall_height_m
+            face_top, face_cover = _local_ceiling(face, high, need_top, cover_z)
+            tall = face.z1 >= face_top and face.z1 - face.z0 >= cfg.min_wall_height_m
             mid = np.median(face.points[:, :2], axis=0)
             inside = bool(np.all((mid > inside_lo) & (mid < inside_hi)))
             low = face.z0 <= floor_z + 1.0
-            top = _top_coverage(face, cover_z)
+            top = _top_coverage(face, face_cover)
             if (
                 face.u1 - face.u0 >= cfg.min_wall_length_m
                 and tall
@@ -774,17 +872,71 @@ def extract_structure(
     corners2 = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]]) @ axes
     floor_v = np.column_stack([corners2, np.full(4, floor_z)])
     objects["floor_000"] = ("floor", *quad_mesh(floor_v))
-    ceil_v = np.column_stack([corners2[::-1], np.full(4, ceiling_z)])
-    objects["ceiling_000"] = ("ceiling", *quad_mesh(ceil_v))
+    plan = room_plan(
+        floor_pts[:, :2],
+        [(w.origin, w.direction, w.u0, w.u1, w.thickness) for w in walls],
+        axes,
+        lo,
+        hi,
+        [(z, points[idx]) for z, idx in horizontal],
+        np.concatenate([points[idx] for _, idx in vertical]) if vertical else np.zeros((0, 3)),
+        None if view_origins is None else np.unique(view_origins, axis=0),
+        floor_z,
+        points,
+        (ceiling_z, ceiling_inferred),
+        lowest_above_sensor_m=cfg.ceiling_above_sensor_m,
+        storey_prior_m=cfg.storey_height_prior_m,
+    )
+    rooms: list[tuple[str, RoomModel]] = []
+    if plan.distinct:  # rooms of their own heights: one ceiling each, walls to the higher
+        for k, (room, v, f) in enumerate(plan.ceiling_meshes()):
+            objects[f"ceiling_{k:03d}"] = ("ceiling", v, f)
+            rooms.append((f"ceiling_{k:03d}", room))
+        for z, idx in horizontal:
+            if any(abs(z - r.ceiling_z) < 0.05 for _, r in rooms):
+                used[idx] = True
+        for w in walls:
+            mid = w.origin + 0.5 * (w.u0 + w.u1) * w.direction
+            side = (0.5 * w.thickness + 0.3) * w.normal
+            probe = np.array([(mid + side)[:2], (mid - side)[:2]])
+            tops = plan.room_ceiling_at(probe)
+            w.top_z = float(np.nanmax(tops)) if np.isfinite(tops).any() else ceiling_z
+        observed = [r.ceiling_z for _, r in rooms if r.inferred is None]
+        ceiling_z = max(r.ceiling_z for _, r in rooms)
+        inferred = [r for _, r in rooms if r.inferred is not None]
+        if not inferred:
+            ceiling_inferred = None
+        elif not observed:
+            ceiling_inferred = inferred[0].inferred
+        else:
+            ceiling_inferred = None  # per room: see Structure.rooms
+    else:
+        ceil_v = np.column_stack([corners2[::-1], np.full(4, ceiling_z)])
+        objects["ceiling_000"] = ("ceiling", *quad_mesh(ceil_v))
+        rooms = [
+            (
+                "ceiling_000",
+                RoomModel(
+                    0,
+                    float(np.prod(hi - lo)),
+                    ceiling_z,
+                    ceiling_inferred,
+                    1.0,
+                    sensor_z,
+                    wall_top_z,
+                ),
+            )
+        ]
     n_win = n_door = 0
     wall_names: dict[str, WallModel] = {}
     floor_tree = cKDTree(floor_pts[:, :2]) if len(floor_pts) else None
     for k, w in enumerate(sorted(walls, key=_wall_order)):
         wall_names[f"wall_{k:03d}"] = w
         w.exterior = _is_exterior(w, floor_tree)
+        top = ceiling_z if w.top_z is None else w.top_z
         if r_o is not None:
-            w.openings = _openings(w, r_p, r_o, floor_z, ceiling_z, cfg)
-        rects = wall_rectangles(w.u0, w.u1, floor_z, ceiling_z, [r for _, r in w.openings])
+            w.openings = _openings(w, r_p, r_o, floor_z, top, cfg)
+        rects = wall_rectangles(w.u0, w.u1, floor_z, top, [r for _, r in w.openings])
         o = w.origin
         quads = [quad_mesh(wall_quad(o, w.direction, r)) for r in rects]
         objects[f"wall_{k:03d}"] = ("wall", *merge_meshes(quads))
@@ -803,6 +955,9 @@ def extract_structure(
     rest = ~used
     m = cfg.clutter_margin_m
     rest &= (points[:, 2] > floor_z + m) & (points[:, 2] < ceiling_z - m)
+    if plan.distinct:  # never above the room's own ceiling (a dropped ceiling is no furniture)
+        cand = np.flatnonzero(rest)
+        rest[cand] = points[cand, 2] < plan.ceiling_at(points[cand, :2], ceiling_z) - m
     for w in walls:
         dist = np.abs(points @ w.normal - w.offset)
         u = points @ w.direction
@@ -836,4 +991,5 @@ def extract_structure(
         ceiling_inferred=ceiling_inferred,
         sensor_z=sensor_z,
         wall_top_z=wall_top_z,
+        rooms=rooms,
     )

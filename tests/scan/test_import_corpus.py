@@ -98,14 +98,14 @@ CORPUS: dict[str, Case] = {
         LASPY,
         "BSD-2-Clause",
         (1, 20000, "airborne"),
-        ("RC004", "RC006", "RC010"),
+        ("RC003", "RC004", "RC006", "RC010"),
         max_points=20000,
     ),
     "laspy_plane.laz": Case(
         LASPY, "BSD-2-Clause", (1, 28185, "registered_cloud"), ("RC003", "RC004", "RC010")
     ),
     "laspy_file_with_both_wkt_and_geotiff_vlrs.las": Case(
-        LASPY, "BSD-2-Clause", (1, 25408, "registered_cloud"), ("RC004", "RC009")
+        LASPY, "BSD-2-Clause", (1, 25408, "registered_cloud"), ("RC003", "RC004")
     ),
     "laspy_fullwave.laz": Case(LASPY, "BSD-2-Clause", (1, 10750, "registered_cloud")),
     "laspy_1_4_w_evlr.laz": Case(LASPY, "BSD-2-Clause", (1, 1000, "airborne")),
