@@ -33,6 +33,7 @@ import numpy as np
 
 from scenekit.errors import ScenekitError
 from scenekit.scan.bundle import read_bundle
+from scenekit.scan.config import ReconstructConfig, StructureConfig
 from scenekit.scan.evaluate import (
     ate_rmse,
     opening_scores,
@@ -130,6 +131,10 @@ def twin_walls(scene_dir: Path) -> list[tuple[str | None, F64]]:
     return out
 
 
+RECONSTRUCT: ReconstructConfig | None = None
+"""The reconstruct config of every run (None: the defaults; --doors-open changes it)."""
+
+
 def one_run(
     work: Path, seed: int, mount: str, quick: bool, rf: bool, gt_runs: dict[tuple[int, str], Path]
 ) -> dict[str, Any]:
@@ -149,7 +154,7 @@ def one_run(
     try:
         # report=False: reconstruct's own evaluation (unbounded Chamfer queries) takes
         # minutes when twin and truth are metres apart; F@5cm is computed here, bounded
-        res = reconstruct(bundle, scene, overwrite=True)
+        res = reconstruct(bundle, scene, RECONSTRUCT, overwrite=True)
     except ScenekitError as exc:
         row["error"] = str(exc)
         row["seconds"] = time.perf_counter() - t0
@@ -346,7 +351,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-rf", action="store_true", help="skip the ray tracing")
     ap.add_argument("--no-real", action="store_true", help="skip ../shared/data/real")
     ap.add_argument("--keep", type=Path, default=None)
+    ap.add_argument(
+        "--doors-open",
+        action="store_true",
+        help="model doorways the scan saw open as open (structure.doors_closed = false)",
+    )
     args = ap.parse_args(argv)
+    if args.doors_open:
+        global RECONSTRUCT
+        RECONSTRUCT = ReconstructConfig(structure=StructureConfig(doors_closed=False))
     work = Path(tempfile.mkdtemp(prefix="scenekit-generalise-")) if args.keep is None else args.keep
     work.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()

@@ -93,8 +93,11 @@ def object_evidence(
             intensity_rel_p10=None if band is None else round(band[1], 3),
             intensity_rel_p90=None if band is None else round(band[2], 3),
         )
-    if structure.ceiling_inferred is not None:
-        for name, (cat, _, _) in structure.objects.items():
-            if cat == "ceiling":
-                out[name] = Evidence(inferred=structure.ceiling_inferred)
+    per_room = {name: room.inferred for name, room in structure.rooms}
+    for name, (cat, _, _) in structure.objects.items():
+        if cat != "ceiling":
+            continue
+        why = per_room.get(name, structure.ceiling_inferred)
+        if why is not None:  # each room's ceiling says whether it was seen or inferred
+            out[name] = Evidence(inferred=why)
     return out

@@ -266,11 +266,15 @@ def _levels(
     z = points[idx, 2]
     order = np.argsort(z, kind="stable")
     cuts = np.flatnonzero(np.diff(z[order]) > gap_m) + 1
+    middle = float(np.median(z))
+    # the plane's height at the origin is its height only when it is level: a plane fitted
+    # a degree off through a ceiling 10 m away is off by centimetres there
+    level_z = z_plane if abs(middle - z_plane) <= 0.02 else middle
     if len(cuts) == 0:
-        return [(z_plane, idx)]
+        return [(level_z, idx)]
     parts = [p for p in np.split(order, cuts) if len(p) >= min_points]
     if len(parts) <= 1:
-        return [(z_plane, idx)]
+        return [(level_z, idx)]
     return [(float(np.median(z[p])), np.sort(idx[p])) for p in parts]
 
 
@@ -582,8 +586,14 @@ def _openings(
     z0: float,
     z1: float,
     cfg: StructureConfig,
+    empty: tuple[F64, F64] | None = None,
 ) -> list[tuple[str, Rect]]:
-    """Open regions of ``wall``: cells most crossing rays pass through (visibility reasoning)."""
+    """Open regions of ``wall``: cells most crossing rays pass through (visibility reasoning).
+
+    ``empty`` (origins, far ends) are rays that came back with nothing; one crossing the wall
+    steeply (within 60 deg of its normal) is a ray the wall would have returned, so it
+    votes "through". At grazing incidence a real wall returns nothing too: those do not vote.
+    """
     from scipy import ndimage
 
     n, d = wall.normal, wall.offset
@@ -608,6 +618,22 @@ def _openings(
         iz = np.floor((cz - z0) / g).astype(np.int64)
         ok = (iu >= 0) & (iu < nu) & (iz >= 0) & (iz < nz)
         np.add.at(through, (iu[ok], iz[ok]), 1.0)
+    if empty is not None and len(empty[0]):
+        eo, ep = empty
+        edo, edp = eo @ n - d, ep @ n - d
+        ray = ep - eo
+        steep = np.abs(ray @ n) >= 0.5 * np.linalg.norm(ray, axis=1)
+        ecross = (np.sign(edo) != np.sign(edp)) & (np.abs(edo) > half) & steep
+        if ecross.any():
+            s_e = edo[ecross] / (edo[ecross] - edp[ecross])
+            xe = eo[ecross] + s_e[:, None] * (ep[ecross] - eo[ecross])
+            eu, ez = xe @ u_axis, xe[:, 2]
+            iu = np.floor((eu - wall.u0) / g).astype(np.int64)
+            iz = np.floor((ez - z0) / g).astype(np.int64)
+            ok = (iu >= 0) & (iu < nu) & (iz >= 0) & (iz < nz)
+            np.add.at(through, (iu[ok], iz[ok]), 1.0)
+            # they vote, but do not place the edges: an empty ray's crossing is only as
+            # good as its pose at the scan's time stamp (the edges come from returns)
     on = np.abs(dp) <= half
     hu = cloud[on] @ u_axis
     hz = cloud[on][:, 2]
@@ -756,11 +782,13 @@ def extract_structure(
     view_origins: F64 | None = None,
     ray_origins: F64 | None = None,
     ray_points: F64 | None = None,
+    empty_rays: tuple[F64, F64] | None = None,
 ) -> Structure:
     """Find floor, ceiling, walls, openings and clutter in ``points`` (world frame, Z up) [m].
 
     ``view_origins`` (N,3) is the sensor position that saw each point (orients wall faces);
-    ``ray_origins``/``ray_points`` (M,3) are rays for the opening test (defaults: the same).
+    ``ray_origins``/``ray_points`` (M,3) are rays for the opening test (defaults: the same);
+    ``empty_rays`` (origins, far ends) rays that returned nothing (organised scans).
     """
     from scenekit.errors import ScenekitError
 
@@ -935,7 +963,7 @@ def extract_structure(
         w.exterior = _is_exterior(w, floor_tree)
         top = ceiling_z if w.top_z is None else w.top_z
         if r_o is not None:
-            w.openings = _openings(w, r_p, r_o, floor_z, top, cfg)
+            w.openings = _openings(w, r_p, r_o, floor_z, top, cfg, empty_rays)
         rects = wall_rectangles(w.u0, w.u1, floor_z, top, [r for _, r in w.openings])
         o = w.origin
         quads = [quad_mesh(wall_quad(o, w.direction, r)) for r in rects]

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
-from scenekit.errors import ScenekitError
 from scenekit.scan.bundle import Scan, read_bundle, read_cloud, write_cloud
 from scenekit.scan.evaluate import (
     ate_rmse,
@@ -201,48 +201,77 @@ def test_ring_index_round_trip_and_old_npz(tmp_path: Path) -> None:
     assert np.array_equal(new.ring, ring) and np.array_equal(new.azimuth_index, az)
 
 
-def test_reconstruct_smoke_records(varied_bundle: Path, tmp_path: Path) -> None:
-    """Reconstruct the small varied bundle and record what comes out (no targets asserted)."""
-    from scenekit.scan.reconstruct import jsonable, reconstruct
+def _reconstruct_and_score(bundle: Path, out: Path) -> dict[str, Any]:
+    """Reconstruct ``bundle`` and score it against its own ground truth (bounded metrics)."""
+    from scenekit.scan.reconstruct import reconstruct
 
-    doc = _doc(varied_bundle)
-    record: dict[str, object] = {}
-    try:  # no --report: its unbounded Chamfer queries take minutes on a far-off twin
-        res = reconstruct(varied_bundle, tmp_path / "scene")
-    except ScenekitError as exc:  # a one-line user error is an outcome worth recording
-        record["error"] = str(exc)
-        assert "\n" not in str(exc)
-    else:
-        b = read_bundle(varied_bundle)
-        assert b.ground_truth is not None
-        ate, align = ate_rmse(res.alignment.poses[:, :3, 3], b.ground_truth.matrices()[:, :3, 3])
-        gt_dir = varied_bundle / "ground_truth" / "scene"
-        gt = {
-            o.name: (
-                o.category,
-                read_mesh(gt_dir / o.mesh)[0].astype(np.float64),
-                read_mesh(gt_dir / o.mesh)[1],
-            )
-            for o in read_scene_dir(gt_dir).objects
-        }
-        moved = {
-            k: (c, transform_points(align, v), f) for k, (c, v, f) in res.structure.objects.items()
-        }
-        cats = {"wall", "floor", "ceiling", "window", "door"}
-        fs = fscore_at(sample_objects(moved, cats, 0.02), sample_objects(gt, cats, 0.02))
-        found = []
-        for wall in res.structure.walls:
-            for kind, r in wall.openings:
-                a = wall.origin + r.u0 * wall.direction + np.array([0, 0, r.z0])
-                c = wall.origin + r.u1 * wall.direction + np.array([0, 0, r.z1])
-                found.append((kind, transform_points(align, np.stack([a, c]))))
-        record.update(
-            ate_m=ate,
-            fscore_5cm=fs["fscore"],
-            ceilings=room_ceiling_errors(doc, res.structure.objects, align),
-            openings=opening_scores(doc, found),
-            plausibility=[f.line() for f in res.plausibility],
+    doc = _doc(bundle)
+    res = reconstruct(bundle, out)  # no --report: the bench's bounded metrics are enough here
+    b = read_bundle(bundle)
+    assert b.ground_truth is not None
+    ate, align = ate_rmse(res.alignment.poses[:, :3, 3], b.ground_truth.matrices()[:, :3, 3])
+    gt_dir = bundle / "ground_truth" / "scene"
+    gt = {
+        o.name: (
+            o.category,
+            read_mesh(gt_dir / o.mesh)[0].astype(np.float64),
+            read_mesh(gt_dir / o.mesh)[1],
         )
-        assert ate < 0.5
-    (tmp_path / "record.json").write_text(json.dumps(jsonable(record), indent=1))
-    print(json.dumps(jsonable(record), indent=1))
+        for o in read_scene_dir(gt_dir).objects
+    }
+    moved = {
+        k: (c, transform_points(align, v), f) for k, (c, v, f) in res.structure.objects.items()
+    }
+    cats = {"wall", "floor", "ceiling", "window", "door"}
+    fs = fscore_at(sample_objects(moved, cats, 0.02), sample_objects(gt, cats, 0.02))
+    found = []
+    for wall in res.structure.walls:
+        for kind, r in wall.openings:
+            a = wall.origin + r.u0 * wall.direction + np.array([0, 0, r.z0])
+            c = wall.origin + r.u1 * wall.direction + np.array([0, 0, r.z1])
+            found.append((kind, transform_points(align, np.stack([a, c]))))
+    return {
+        "result": res,
+        "ate_m": ate,
+        "fscore_5cm": fs["fscore"],
+        "ceilings": room_ceiling_errors(doc, res.structure.objects, align),
+        "openings": opening_scores(doc, found),
+        "plausibility": sorted(f.code for f in res.plausibility),
+        "scene": read_scene_dir(out),
+    }
+
+
+def test_level_mount_twin(varied_bundle: Path, tmp_path: Path) -> None:
+    """A level LiDAR at 0.4 m never sees a ceiling: each is inferred, marked, never below the
+    sensor or the walls' tops; doorways are found as doors in one wall; windows with only
+    open land behind them are found from the rays that came back empty."""
+    got = _reconstruct_and_score(varied_bundle, tmp_path / "scene")
+    res = got["result"]
+    assert got["ate_m"] < 0.01
+    assert got["fscore_5cm"] > 0.5  # measured 0.56 (0.43 before per-room ceilings)
+    assert "RC003" in got["plausibility"]
+    for _, room in res.structure.rooms:
+        assert room.inferred is not None
+        assert room.ceiling_z >= (room.sensor_z or 0.0) + 0.3
+        assert room.wall_top_z is None or room.ceiling_z >= room.wall_top_z - 0.15
+    ceilings = [o for o in got["scene"].objects if o.category == "ceiling"]
+    assert ceilings and all(o.evidence and o.evidence.inferred for o in ceilings)
+    doors = got["openings"]["door"]
+    assert doors["recall"] >= 0.5 and doors["precision"] >= 0.8  # measured 0.56 / 1.0
+    windows = got["openings"]["window"]
+    assert windows["found"] >= 5  # from empty rays (0 before); corners: the top is not seen
+
+
+def test_tilted_mount_per_room_ceilings(tmp_path: Path) -> None:
+    """Tilted 20 deg up, the ceilings are seen: each room gets its own (a dropped corridor
+    2.55 m next to 2.95-3.95 m rooms), within 10 cm where observed."""
+    bundle = tmp_path / "tilted"
+    simulate_bundle(bundle, SMALL.model_copy(update={"mount": "tilted"}))
+    got = _reconstruct_and_score(bundle, tmp_path / "scene")
+    rooms = {r["room"]: r for r in got["ceilings"]["rooms"]}
+    assert abs(rooms["corridor"]["error_m"]) < 0.1, (rooms, got["result"].structure.rooms)
+    close = [r for r in rooms.values() if r["error_m"] is not None and abs(r["error_m"]) < 0.1]
+    assert len(close) >= 4, rooms  # measured 5 of 7; the 5.6 m room's ceiling is out of view
+    heights = {round(r.ceiling_z, 1) for _, r in got["result"].structure.rooms}
+    assert len(heights) >= 3
+    assert got["fscore_5cm"] > 0.6  # measured 0.78
