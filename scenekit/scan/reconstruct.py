@@ -420,9 +420,6 @@ def _reconstruct(
             else None
         )
         n_empty = 0 if empty is None else len(empty[0])
-        if empty is not None:
-            ray_o = np.concatenate([ray_o, empty[0]])
-            ray_p = np.concatenate([ray_p, empty[1]])
         try:
             structure = extract_structure(
                 plane_pts,
@@ -430,6 +427,7 @@ def _reconstruct(
                 view_origins=plane_org if has_views else None,
                 ray_origins=ray_o if has_views else None,
                 ray_points=ray_p if has_views else None,
+                empty_rays=empty,
             )
         except ScenekitError as exc:
             _no_storey(bundle, pts, cfg, exc)
