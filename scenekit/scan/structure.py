@@ -726,6 +726,7 @@ def _clutter_boxes(
     c, s = np.cos(-yaw), np.sin(-yaw)
     rot = np.array([[c, -s], [s, c]])
     boxes: list[tuple[F64, I64, dict[str, float] | None]] = []
+    flat: list[tuple[F64, F64, float, float]] = []  # box clusters, merged into objects below
     for lab in range(int(labels.max()) + 1 if labels.size else 0):
         sel = labels == lab
         pts = points[sel]
@@ -764,15 +765,56 @@ def _clutter_boxes(
                 }
                 boxes.append((mesh.vertices, mesh.faces, info))
                 continue
+        flat.append((lo, hi, lo_z, min(hi_z, ceiling_z)))
+    for lo, hi, lo_z, hi_z in _merge_parts(flat):
         centre = rot.T @ ((lo + hi) / 2)
         half = (hi - lo) / 2
         v, f = box_mesh(
             (centre[0] - half[0], centre[1] - half[1], lo_z),
-            (centre[0] + half[0], centre[1] + half[1], min(hi_z, ceiling_z)),
+            (centre[0] + half[0], centre[1] + half[1], hi_z),
             yaw=yaw,
         )
         boxes.append((v, f, None))
     return boxes
+
+
+def _merge_parts(
+    boxes: list[tuple[F64, F64, float, float]], inside: float = 0.7
+) -> list[tuple[F64, F64, float, float]]:
+    """One object from its parts: a box whose footprint lies mostly (``inside``) within
+    another's, one above the other, joins it (a table's legs under its top, a shelf's boards
+    between its sides). Footprints (lo, hi) are in the wall frame [m]; heights [m]. Objects
+    keep the order of their first part."""
+    out = [(k, *b) for k, b in enumerate(boxes)]
+    merged = True
+    while merged:
+        merged = False
+        by_size = sorted(range(len(out)), key=lambda i: -float(np.prod(out[i][2] - out[i][1])))
+        for a in by_size:
+            for b in by_size:
+                if a == b:
+                    continue
+                ka, alo, ahi, az0, az1 = out[a]
+                kb, blo, bhi, bz0, bz1 = out[b]
+                overlap = np.clip(np.minimum(ahi, bhi) - np.maximum(alo, blo), 0.0, None)
+                small = float(np.prod(bhi - blo))
+                if float(np.prod(ahi - alo)) < small:
+                    continue
+                touching = bz0 <= az1 + 0.1 and az0 <= bz1 + 0.1
+                if small > 0 and touching and float(np.prod(overlap)) >= inside * small:
+                    out[a] = (
+                        min(ka, kb),
+                        np.minimum(alo, blo),
+                        np.maximum(ahi, bhi),
+                        min(az0, bz0),
+                        max(az1, bz1),
+                    )
+                    del out[b]
+                    merged = True
+                    break
+            if merged:
+                break
+    return [(lo, hi, z0, z1) for _, lo, hi, z0, z1 in sorted(out, key=lambda b: b[0])]
 
 
 def extract_structure(
