@@ -15,12 +15,11 @@ folder and renamed into place, so a failed export leaves nothing behind.
 
 from __future__ import annotations
 
-import hashlib
 import io
 import json
 import math
 import zipfile
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -359,22 +358,9 @@ def _npz_bytes(key: str, array: npt.NDArray[Any]) -> bytes:
 # scene and materials
 
 
-def _scene_hash(root: Path, files: Sequence[Path]) -> str:
-    """The run's ``scene_sha256`` of a scene dir (same recipe as ``scenekit simulate``)."""
-    digest = hashlib.sha256()
-    for path in sorted(set(files)):
-        try:
-            rel = path.resolve().relative_to(root.resolve()).as_posix()
-        except ValueError:
-            rel = path.name
-        digest.update(rel.encode() + b"\0")
-        digest.update(hashlib.sha256(path.read_bytes()).digest())
-    return digest.hexdigest()
-
-
 def _scene_model(attrs: Mapping[str, Any]) -> tuple[Any, Path | None, str]:
     """The scene dir the run was traced on, if it is still there unchanged, and why not."""
-    from scenekit.scene.scenedir import SCENE_JSON, read_scene_dir
+    from scenekit.scene.scenedir import SCENE_JSON, read_scene_dir, scene_sha256
 
     xml = Path(str(attrs.get("scene_path", "")))
     folder = xml.parent
@@ -383,7 +369,7 @@ def _scene_model(attrs: Mapping[str, Any]) -> tuple[Any, Path | None, str]:
     try:
         model = read_scene_dir(folder)
         files = [xml, folder / SCENE_JSON, *(folder / o.mesh for o in model.objects)]
-        same = _scene_hash(folder, files) == str(attrs.get("scene_sha256", ""))
+        same = scene_sha256(folder, files) == str(attrs.get("scene_sha256", ""))
     except (ScenekitError, OSError):
         return None, None, f"the scene dir {folder} cannot be read"
     if not same:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,21 +37,9 @@ class SceneSource:
     files: tuple[Path, ...]
 
 
-def _hash_files(root: Path, files: Sequence[Path]) -> str:
-    digest = hashlib.sha256()
-    for path in sorted(set(files)):
-        try:
-            rel = path.resolve().relative_to(root.resolve()).as_posix()
-        except ValueError:
-            rel = path.name
-        digest.update(rel.encode() + b"\0")
-        digest.update(hashlib.sha256(path.read_bytes()).digest())
-    return digest.hexdigest()
-
-
 def resolve_scene(path: Path) -> SceneSource:
     """A scene dir (``scene.json`` + ``scene.xml``) or a Mitsuba XML file."""
-    from scenekit.scene.scenedir import SCENE_JSON, SCENE_XML, read_scene_dir
+    from scenekit.scene.scenedir import SCENE_JSON, SCENE_XML, read_scene_dir, scene_sha256
 
     path = Path(path)
     if path.is_dir():
@@ -63,7 +50,7 @@ def resolve_scene(path: Path) -> SceneSource:
         if not xml.is_file():
             raise SceneFormatError(f"{path} has no {SCENE_XML}", path=path)
         files = [xml, path / SCENE_JSON, *(path / o.mesh for o in model.objects)]
-        return SceneSource(xml, model, _hash_files(path, files), tuple(files))
+        return SceneSource(xml, model, scene_sha256(path, files), tuple(files))
     if not path.is_file():
         raise SceneFormatError(f"scene not found: {path}", hint="pass a scene dir or a .xml file")
     from scenekit.scene.from_xml import xml_to_scene
@@ -72,7 +59,7 @@ def resolve_scene(path: Path) -> SceneSource:
     xml_scene = read_mitsuba_xml(path)
     model, _, _ = xml_to_scene(xml_scene, allow_unassigned=True)
     files = [path, *(s.mesh_path for s in xml_scene.shapes if s.mesh_path is not None)]
-    return SceneSource(path, model, _hash_files(path.parent, files), tuple(files))
+    return SceneSource(path, model, scene_sha256(path.parent, files), tuple(files))
 
 
 def make_array(rt: Any, cfg: AntennaArrayConfig) -> Any:

@@ -270,14 +270,9 @@ def opening_metrics(
 
     Returns precision, recall and the worst corner error [m] of the matched openings.
     """
-    gt: list[tuple[str, F64]] = []
-    for w in building["walls"]:
-        o = np.array([*w["origin"], 0.0])
-        d = np.array([*w["direction"], 0.0])
-        for op in w["openings"]:
-            a = o + op["u0"] * d + np.array([0, 0, op["z0"]])
-            b = o + op["u1"] * d + np.array([0, 0, op["z1"]])
-            gt.append((op["kind"], np.stack([a, b])))
+    from scenekit.scan.evaluate import gt_openings
+
+    gt = [(kind, corners) for kind, _, corners in gt_openings(building)]
     found: list[tuple[str, F64]] = []
     for wall in structure.walls:
         for kind, r in wall.openings:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import shutil
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 from lxml import etree
@@ -206,3 +206,19 @@ def read_scene_dir(path: Path) -> Scene:
 def mesh_sources(scene: Scene, folder: Path) -> dict[str, MeshSource]:
     """The existing mesh files of a scene dir, for copying into a new one."""
     return {o.name: Path(folder) / o.mesh for o in scene.objects}
+
+
+def scene_sha256(root: Path, files: Sequence[Path]) -> str:
+    """The scene's identity: sha256 over its files' paths (relative to ``root``) and contents
+    (``scenekit simulate`` stores it as ``scene_sha256``; exports check it)."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    for path in sorted(set(files)):
+        try:
+            rel = path.resolve().relative_to(root.resolve()).as_posix()
+        except ValueError:
+            rel = path.name
+        digest.update(rel.encode() + b"\0")
+        digest.update(hashlib.sha256(path.read_bytes()).digest())
+    return digest.hexdigest()
