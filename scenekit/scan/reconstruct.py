@@ -423,6 +423,7 @@ def _reconstruct(
                 ray_origins=ray_o if has_views else None,
                 ray_points=ray_p if has_views else None,
                 empty_rays=empty,
+                path=gcloud.origins if has_views and not bundle.registered else None,
             )
         except ScenekitError as exc:
             _no_storey(bundle, pts, cfg, exc)

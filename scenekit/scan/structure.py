@@ -697,6 +697,46 @@ def _openings(
     return out
 
 
+def _walked_through(
+    wall: WallModel,
+    openings: list[tuple[str, Rect]],
+    path: F64,
+    z0: float,
+    z1: float,
+    cfg: StructureConfig,
+    width_m: float = 0.9,
+) -> list[tuple[str, Rect]]:
+    """Openings plus a door wherever the sensor path crosses the wall and none was found.
+
+    Crossing a wall is the strongest evidence of a doorway there is; the rays may still have
+    missed it (seen edge-on, at a distance, or never from the front). The added door is
+    ``width_m`` [m] wide around the crossing, floor to ``cfg.door_height_m``; an opening on
+    the floor the path goes through is a door even when its top was seen low.
+    """
+    side = path @ wall.normal - wall.offset
+    flips = np.flatnonzero(np.sign(side[:-1]) * np.sign(side[1:]) < 0)
+    out = list(openings)
+    for i in flips:
+        t = side[i] / (side[i] - side[i + 1])
+        u = float((path[i] + t * (path[i + 1] - path[i])) @ wall.direction)
+        if not wall.u0 + 0.3 < u < wall.u1 - 0.3:
+            continue
+        hit = [k for k, (_, r) in enumerate(out) if r.u0 - 0.15 <= u <= r.u1 + 0.15]
+        if hit:
+            for k in hit:
+                kind, r = out[k]
+                if kind == "window" and r.z0 <= z0 + cfg.door_max_sill_m:
+                    out[k] = (
+                        "door",
+                        Rect(r.u0, r.u1, z0, max(r.z1, min(z1, z0 + cfg.door_height_m))),
+                    )
+            continue
+        lo = max(wall.u0 + 0.05, u - 0.5 * width_m)
+        hi = min(wall.u1 - 0.05, u + 0.5 * width_m)
+        out.append(("door", Rect(lo, hi, z0, min(z1, z0 + cfg.door_height_m))))
+    return sorted(out, key=lambda o: o[1].u0)
+
+
 def _halfway(edge: float, beyond: F64, side: int) -> float:
     """Move an opening edge halfway to the closest wall return beyond it (if any)."""
     if beyond.size == 0:
@@ -825,12 +865,15 @@ def extract_structure(
     ray_origins: F64 | None = None,
     ray_points: F64 | None = None,
     empty_rays: tuple[F64, F64] | None = None,
+    path: F64 | None = None,
 ) -> Structure:
     """Find floor, ceiling, walls, openings and clutter in ``points`` (world frame, Z up) [m].
 
     ``view_origins`` (N,3) is the sensor position that saw each point (orients wall faces);
     ``ray_origins``/``ray_points`` (M,3) are rays for the opening test (defaults: the same);
-    ``empty_rays`` (origins, far ends) rays that returned nothing (organised scans).
+    ``empty_rays`` (origins, far ends) rays that returned nothing (organised scans);
+    ``path`` (K,3) the sensor positions in scan order: where it crosses a wall, there is a
+    doorway (the robot walked through it), found by the rays or not.
     """
     from scenekit.errors import ScenekitError
 
@@ -1006,6 +1049,8 @@ def extract_structure(
         top = ceiling_z if w.top_z is None else w.top_z
         if r_o is not None:
             w.openings = _openings(w, r_p, r_o, floor_z, top, cfg, empty_rays)
+        if path is not None:
+            w.openings = _walked_through(w, w.openings, path, floor_z, top, cfg)
         rects = wall_rectangles(w.u0, w.u1, floor_z, top, [r for _, r in w.openings])
         o = w.origin
         quads = [quad_mesh(wall_quad(o, w.direction, r)) for r in rects]
