@@ -36,6 +36,7 @@ from scenekit.scan.bundle import read_bundle
 from scenekit.scan.config import ReconstructConfig, StructureConfig
 from scenekit.scan.evaluate import (
     ate_rmse,
+    found_openings,
     opening_scores,
     room_ceiling_errors,
     wall_material_agreement,
@@ -131,12 +132,14 @@ def twin_walls(scene_dir: Path) -> list[tuple[str | None, F64]]:
     return out
 
 
-RECONSTRUCT: ReconstructConfig | None = None
-"""The reconstruct config of every run (None: the defaults; --doors-open changes it)."""
-
-
 def one_run(
-    work: Path, seed: int, mount: str, quick: bool, rf: bool, gt_runs: dict[tuple[int, str], Path]
+    work: Path,
+    seed: int,
+    mount: str,
+    quick: bool,
+    rf: bool,
+    gt_runs: dict[tuple[int, str], Path],
+    cfg: ReconstructConfig | None = None,
 ) -> dict[str, Any]:
     """Simulate, reconstruct, evaluate (and ray-trace) one seed and mount."""
     from scenekit.scan.reconstruct import reconstruct
@@ -154,7 +157,7 @@ def one_run(
     try:
         # report=False: reconstruct's own evaluation (unbounded Chamfer queries) takes
         # minutes when twin and truth are metres apart; F@5cm is computed here, bounded
-        res = reconstruct(bundle, scene, RECONSTRUCT, overwrite=True)
+        res = reconstruct(bundle, scene, cfg, overwrite=True)
     except ScenekitError as exc:
         row["error"] = str(exc)
         row["seconds"] = time.perf_counter() - t0
@@ -171,13 +174,7 @@ def one_run(
         r["room"]: None if r["error_m"] is None else round(r["error_m"], 2) for r in ceil["rooms"]
     }
     row["ceiling_missing"] = sum(1 for r in ceil["rooms"] if r["error_m"] is None)
-    found = []
-    for wall in res.structure.walls:
-        for kind, r in wall.openings:
-            a = wall.origin + r.u0 * wall.direction + np.array([0, 0, r.z0])
-            c = wall.origin + r.u1 * wall.direction + np.array([0, 0, r.z1])
-            found.append((kind, np.stack([a, c]) @ align[:3, :3].T + align[:3, 3]))
-    ops = opening_scores(doc, found)
+    ops = opening_scores(doc, found_openings(res.structure.walls, align))
     for kind in ("window", "door"):
         row[f"{kind}_recall"] = ops[kind]["recall"]
         row[f"{kind}_precision"] = ops[kind]["precision"]
@@ -357,9 +354,11 @@ def main(argv: list[str] | None = None) -> int:
         help="model doorways the scan saw open as open (structure.doors_closed = false)",
     )
     args = ap.parse_args(argv)
-    if args.doors_open:
-        global RECONSTRUCT
-        RECONSTRUCT = ReconstructConfig(structure=StructureConfig(doors_closed=False))
+    cfg = (
+        ReconstructConfig(structure=StructureConfig(doors_closed=False))
+        if args.doors_open
+        else None
+    )
     work = Path(tempfile.mkdtemp(prefix="scenekit-generalise-")) if args.keep is None else args.keep
     work.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
@@ -368,7 +367,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         for seed in range(args.seeds):
             for mount in args.mounts.split(","):
-                row = one_run(work, seed, mount, args.quick, not args.no_rf, gt_runs)
+                row = one_run(work, seed, mount, args.quick, not args.no_rf, gt_runs, cfg)
                 rows.append(row)
                 print(json.dumps(row, default=str), flush=True)
         print()

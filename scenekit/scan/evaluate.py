@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import itertools
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -306,6 +306,41 @@ def gt_openings(building: Mapping[str, Any]) -> list[tuple[str, str, F64]]:
     return out
 
 
+def found_openings(walls: Iterable[Any], align_t: F64 | None = None) -> list[tuple[str, F64]]:
+    """(kind, corners (2,3) [m]) of every opening of reconstructed ``walls`` (their
+    ``origin``, ``direction`` and ``openings``), moved by ``align_t`` into the truth's frame."""
+    t = np.eye(4) if align_t is None else align_t
+    out: list[tuple[str, F64]] = []
+    for wall in walls:
+        for kind, r in wall.openings:
+            a = wall.origin + r.u0 * wall.direction + np.array([0, 0, r.z0])
+            b = wall.origin + r.u1 * wall.direction + np.array([0, 0, r.z1])
+            out.append((kind, transform_points(t, np.stack([a, b]))))
+    return out
+
+
+def match_openings(
+    truth: list[tuple[str, F64]], found: list[tuple[str, F64]], tol_m: float
+) -> list[float | None]:
+    """Greedy one-to-one matching, truth in order: per true opening (kind, corners (2,3) [m])
+    the corner error [m] of the closest unused found opening of its kind within ``tol_m``
+    (every corner coordinate), or None."""
+    used: set[int] = set()
+    out: list[float | None] = []
+    for kind, g in truth:
+        best: tuple[float, int] | None = None
+        for j, (fk, f) in enumerate(found):
+            if j in used or fk != kind:
+                continue
+            e = float(np.abs(np.sort(f, axis=0) - np.sort(g, axis=0)).max())
+            if e <= tol_m and (best is None or e < best[0]):
+                best = (e, j)
+        out.append(None if best is None else best[0])
+        if best is not None:
+            used.add(best[1])
+    return out
+
+
 def opening_scores(
     building: Mapping[str, Any], found: list[tuple[str, F64]], tol_m: float = 0.1
 ) -> dict[str, Any]:
@@ -316,23 +351,7 @@ def opening_scores(
     given per leaf (open, flush, recessed, glass).
     """
     gt = gt_openings(building)
-
-    def err(x: F64, y: F64) -> float:
-        return float(np.abs(np.sort(x, axis=0) - np.sort(y, axis=0)).max())
-
-    used: set[int] = set()
-    matched: list[bool] = []
-    for kind, _, g in gt:
-        best: tuple[float, int] | None = None
-        for j, (fk, f) in enumerate(found):
-            if j in used or fk != kind:
-                continue
-            e = err(f, g)
-            if e <= tol_m and (best is None or e < best[0]):
-                best = (e, j)
-        matched.append(best is not None)
-        if best is not None:
-            used.add(best[1])
+    matched = [e is not None for e in match_openings([(k, g) for k, _, g in gt], found, tol_m)]
     out: dict[str, Any] = {"tolerance_m": tol_m}
     for kind in ("window", "door"):
         n_gt = sum(1 for k, _, _ in gt if k == kind)

@@ -270,33 +270,12 @@ def opening_metrics(
 
     Returns precision, recall and the worst corner error [m] of the matched openings.
     """
-    from scenekit.scan.evaluate import gt_openings
+    from scenekit.scan.evaluate import found_openings, gt_openings, match_openings
 
     gt = [(kind, corners) for kind, _, corners in gt_openings(building)]
-    found: list[tuple[str, F64]] = []
-    for wall in structure.walls:
-        for kind, r in wall.openings:
-            a = wall.origin + r.u0 * wall.direction + np.array([0, 0, r.z0])
-            b = wall.origin + r.u1 * wall.direction + np.array([0, 0, r.z1])
-            found.append((kind, transform_points(align_t, np.stack([a, b]))))
-
-    def err(x: F64, y: F64) -> float:
-        return float(np.abs(np.sort(x, axis=0) - np.sort(y, axis=0)).max())
-
-    used: set[int] = set()
-    errors: list[float] = []
-    for kind, g in gt:
-        best = None
-        for j, (fk, f) in enumerate(found):
-            if j in used or fk != kind:
-                continue
-            e = err(f, g)
-            if e <= tol_m and (best is None or e < best[0]):
-                best = (e, j)
-        if best is not None:
-            used.add(best[1])
-            errors.append(best[0])
-    tp = len(used)
+    found = found_openings(structure.walls, align_t)
+    errors = [e for e in match_openings(gt, found, tol_m) if e is not None]
+    tp = len(errors)
     return {
         "ground_truth": len(gt),
         "found": len(found),

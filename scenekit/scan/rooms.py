@@ -211,14 +211,14 @@ def room_plan(
         lab[inside] = labels[g[inside, 0], g[inside, 1]]
         return lab, inside
 
-    plane_cells: list[tuple[float, npt.NDArray[np.int64], npt.NDArray[np.int64]]] = []
+    plane_cells: list[tuple[float, npt.NDArray[np.int64]]] = []  # (z, room label per cell)
     for z, pts in horizontal:
         if z <= floor_z + 0.5 or len(pts) == 0:
             continue
         g = np.floor(((pts[:, :2] @ axes.T) - rect_lo) / cell_m).astype(np.int64)
         inside = (g >= 0).all(axis=1) & (g[:, 0] < nx) & (g[:, 1] < ny)
         flat = np.unique(g[inside, 0] * ny + g[inside, 1])
-        plane_cells.append((z, flat, labels.ravel()[flat]))
+        plane_cells.append((z, labels.ravel()[flat]))
     wall_lab, _ = (
         cells_of(vertical_points[:, :2]) if len(vertical_points) else (np.zeros(0, np.int64), None)
     )
@@ -242,7 +242,7 @@ def room_plan(
         if w_top is not None:
             lowest = max(lowest, w_top - 0.15)
         best: tuple[float, float] | None = None  # (coverage, z)
-        for z, _flat, labs in plane_cells:
+        for z, labs in plane_cells:
             if z < lowest:
                 continue
             cover = float((labs == label).sum()) / max(n_cells, 1)

@@ -12,6 +12,7 @@ import pytest
 from scenekit.scan.bundle import Scan, read_bundle, read_cloud, write_cloud
 from scenekit.scan.evaluate import (
     ate_rmse,
+    found_openings,
     fscore_at,
     opening_scores,
     room_ceiling_errors,
@@ -224,12 +225,7 @@ def _reconstruct_and_score(bundle: Path, out: Path) -> dict[str, Any]:
     }
     cats = {"wall", "floor", "ceiling", "window", "door"}
     fs = fscore_at(sample_objects(moved, cats, 0.02), sample_objects(gt, cats, 0.02))
-    found = []
-    for wall in res.structure.walls:
-        for kind, r in wall.openings:
-            a = wall.origin + r.u0 * wall.direction + np.array([0, 0, r.z0])
-            c = wall.origin + r.u1 * wall.direction + np.array([0, 0, r.z1])
-            found.append((kind, transform_points(align, np.stack([a, c]))))
+    found = found_openings(res.structure.walls, align)
     return {
         "result": res,
         "ate_m": ate,
