@@ -119,16 +119,17 @@ def assign(src: Path, dest: Path, *, keep_source: bool) -> None:
     write_scene_dir(res.scene, mesh_sources(res.scene, src), dest, overwrite=True)
 
 
-def twin_walls(scene_dir: Path) -> list[tuple[str | None, F64]]:
-    """(ITU type, vertices) of the wall objects of a scene dir."""
+def twin_walls(scene_dir: Path) -> list[tuple[str | None, F64, dict[str, Any]]]:
+    """(ITU type, vertices, evidence) of the wall objects of a scene dir."""
     from scenekit.scene.mesh_io import read_mesh
     from scenekit.scene.scenedir import read_scene_dir
 
-    out: list[tuple[str | None, F64]] = []
+    out: list[tuple[str | None, F64, dict[str, Any]]] = []
     for obj in read_scene_dir(scene_dir).objects:
         if obj.category == "wall":
             v, _ = read_mesh(scene_dir / obj.mesh)
-            out.append((obj.material.itu_type if obj.material else None, v.astype(np.float64)))
+            ev = obj.evidence.model_dump() if obj.evidence else {}
+            out.append((obj.material.itu_type if obj.material else None, v.astype(np.float64), ev))
     return out
 
 
@@ -147,11 +148,11 @@ def one_run(
     update: dict[str, Any] = {"family": "varied", "seed": seed, "mount": mount}
     if quick:
         update.update(scan_rate_hz=0.5, azimuth_steps=360)
-    cfg = SimConfig.model_validate(update)
+    sim_cfg = SimConfig.model_validate(update)
     bundle, scene = work / f"b{seed}_{mount}", work / f"s{seed}_{mount}"
     row: dict[str, Any] = {"seed": seed, "mount": mount}
     t0 = time.perf_counter()
-    simulate_bundle(bundle, cfg, overwrite=True)
+    simulate_bundle(bundle, sim_cfg, overwrite=True)
     doc = json.loads((bundle / "ground_truth" / "building.json").read_text(encoding="utf-8"))
     row["features"] = len(doc.get("features", []))
     try:
@@ -186,7 +187,15 @@ def one_run(
     )
     twin = work / f"t{seed}_{mount}"
     assign(scene, twin, keep_source=False)
-    row["wall_material"] = wall_material_agreement(doc, twin_walls(twin), align)["agreement"]
+    walls = twin_walls(twin)
+    agreement = wall_material_agreement(doc, [(m, v) for m, v, _ in walls], align)
+    row["wall_material"] = agreement["agreement"]
+    row["wall_confusion"] = agreement["confusion"]
+    # the evidence of every matched wall, for the intensity calibration
+    row["wall_evidence"] = [
+        {"truth": truth, "area_m2": area, **{k: walls[k_][2].get(k) for k in EVIDENCE_KEYS}}
+        for k_, truth, area in agreement["matches"]
+    ]
     if rf:
         try:
             row.update(_rf(work, seed, mount, quick, bundle, twin, align, gt_runs))
@@ -270,6 +279,56 @@ def _transform_scene(src: Path, dest: Path, t: F64) -> None:
     write_scene_dir(scene, meshes, dest, overwrite=True)
 
 
+EVIDENCE_KEYS = ("intensity_rel", "thickness_m", "both_faces", "exterior")
+
+
+def material_tables(rows: list[dict[str, Any]]) -> str:
+    """Wall area [m^2] true x assigned material over every run, and the intensity calibration.
+
+    The calibration: per true material, the median (10th-90th percentile) of the walls'
+    relative LiDAR intensity, and how well one threshold (midway between the two medians)
+    alone would tell plasterboard from concrete, by wall area.
+    """
+    conf: dict[str, dict[str, float]] = {}
+    for r in rows:
+        for truth, got in (r.get("wall_confusion") or {}).items():
+            for mat, area in got.items():
+                conf.setdefault(truth, {}).setdefault(mat, 0.0)
+                conf[truth][mat] += area
+    if not conf:
+        return "no matched walls"
+    cols = sorted({m for got in conf.values() for m in got})
+    lines = ["wall area [m^2], true (rows) x assigned (columns):"]
+    lines.append(f"{'':14s}" + "".join(f"{c:>14s}" for c in cols) + f"{'agree':>8s}")
+    for truth in sorted(conf):
+        tot = sum(conf[truth].values())
+        cells = "".join(f"{conf[truth].get(c, 0.0):14.1f}" for c in cols)
+        lines.append(f"{truth:14s}{cells}{conf[truth].get(truth, 0.0) / tot:8.1%}")
+    ev = [e for r in rows for e in r.get("wall_evidence", []) if e.get("intensity_rel") is not None]
+    med: dict[str, float] = {}
+    lines.append("relative LiDAR intensity by true material: median [p10, p90] (walls, m^2)")
+    for truth in sorted({e["truth"] for e in ev}):
+        vals = np.array([e["intensity_rel"] for e in ev if e["truth"] == truth])
+        area = sum(e["area_m2"] for e in ev if e["truth"] == truth)
+        p10, p50, p90 = np.percentile(vals, [10, 50, 90])
+        med[truth] = float(p50)
+        lines.append(
+            f"  {truth:14s} {p50:5.2f} [{p10:4.2f}, {p90:4.2f}]  ({len(vals)} walls, {area:.0f})"
+        )
+    if {"plasterboard", "concrete"} <= set(med):
+        tau = 0.5 * (med["plasterboard"] + med["concrete"])
+        two = [e for e in ev if e["truth"] in ("plasterboard", "concrete")]
+        bright = med["plasterboard"] > med["concrete"]
+        ok = sum(
+            e["area_m2"]
+            for e in two
+            if ((e["intensity_rel"] > tau) == bright) == (e["truth"] == "plasterboard")
+        )
+        total = sum(e["area_m2"] for e in two)
+        lines.append(f"  intensity alone (threshold {tau:.2f}): {ok / total:.1%} of the wall area")
+    return "\n".join(lines)
+
+
 def summary(rows: list[dict[str, Any]]) -> str:
     """The distribution table (median, p10, p90, n) of every metric."""
     lines = [f"{'metric':32s} {'median':>9s} {'p10':>9s} {'p90':>9s} {'n':>4s}"]
@@ -349,16 +408,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-real", action="store_true", help="skip ../shared/data/real")
     ap.add_argument("--keep", type=Path, default=None)
     ap.add_argument(
-        "--doors-open",
+        "--doors-closed",
         action="store_true",
-        help="model doorways the scan saw open as open (structure.doors_closed = false)",
+        help="fill the doorways the scan saw open with door leaves (structure.doors_closed, "
+        "scenekit's default); without it the twin keeps them open, as the truth has them",
     )
     args = ap.parse_args(argv)
-    cfg = (
-        ReconstructConfig(structure=StructureConfig(doors_closed=False))
-        if args.doors_open
-        else None
-    )
+    # the door state is the scenario's, not the reconstruction's to guess: the varied truth
+    # has its doorways open (the tour walks through them), so the twin models them open
+    cfg = ReconstructConfig(structure=StructureConfig(doors_closed=args.doors_closed))
     work = Path(tempfile.mkdtemp(prefix="scenekit-generalise-")) if args.keep is None else args.keep
     work.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
@@ -369,9 +427,12 @@ def main(argv: list[str] | None = None) -> int:
             for mount in args.mounts.split(","):
                 row = one_run(work, seed, mount, args.quick, not args.no_rf, gt_runs, cfg)
                 rows.append(row)
-                print(json.dumps(row, default=str), flush=True)
+                brief = {k: v for k, v in row.items() if k != "wall_evidence"}
+                print(json.dumps(brief, default=str), flush=True)
         print()
         print(summary(rows))
+        print()
+        print(material_tables(rows))
         real = [] if args.no_real else real_bundles(work)
         for bundle in [*real, *args.bundles]:
             print(f"\nreal: {bundle.name}")

@@ -104,6 +104,11 @@ class StructureConfig(_Section):
         description="share of the cloud still off every plane that keeps the search going "
         "past 5 failed rounds (a large storey's last walls come after its table tops)",
     )
+    find_far_faces: bool = Field(
+        True,
+        description="look for each wall's other face a plausible thickness behind it once the "
+        "plane search stops (a partition's room side seen from inside a small room)",
+    )
     normal_tol_deg: float = Field(
         30.0, gt=0, le=90, description="plane inliers' normals within [deg]"
     )
@@ -161,6 +166,11 @@ class StructureConfig(_Section):
     )
     door_max_sill_m: float = Field(0.15, ge=0)
     doors_closed: bool = Field(True, description="emit door_### quads filling doorways")
+    find_closed_doors: bool = Field(
+        True,
+        description="find closed doors by their leaf set back into the wall (always a door_### "
+        "quad); a door flush with the face it is seen from stays wall",
+    )
     clutter_eps_m: float = Field(0.12, gt=0, description="DBSCAN radius [m]")
     clutter_min_points: int = Field(40, ge=3)
     clutter_min_height_m: float = Field(0.25, gt=0)

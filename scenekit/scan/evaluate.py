@@ -383,10 +383,14 @@ def wall_material_agreement(
     ``walls`` are (ITU type, vertices [m]) of the twin's wall objects; each is matched to
     the true wall (``building.json``: ``itu``, else exterior concrete / interior
     plasterboard) whose centre line it lies on (parallel within 11 deg, within ``tol_m``).
+    Also gives the area-weighted ``confusion`` {true: {assigned: m^2}} and, per matched twin
+    wall, ``matches`` (its index in ``walls``, true material, area [m^2]).
     """
     t = np.eye(4) if align_t is None else align_t
     agree = total = unmatched = 0.0
-    for itu, v in walls:
+    confusion: dict[str, dict[str, float]] = {}
+    matches: list[tuple[int, str, float]] = []
+    for k, (itu, v) in enumerate(walls):
         if len(v) < 3:
             continue
         xyz = transform_points(t, v)
@@ -412,10 +416,15 @@ def wall_material_agreement(
         truth = w.get("itu") or ("concrete" if w["exterior"] else "plasterboard")
         total += area
         agree += area if itu == truth else 0.0
+        row = confusion.setdefault(truth, {})
+        row[str(itu)] = row.get(str(itu), 0.0) + area
+        matches.append((k, truth, area))
     return {
         "agreement": agree / total if total else None,
         "matched_area_m2": total,
         "unmatched_area_m2": unmatched,
+        "confusion": confusion,
+        "matches": matches,
     }
 
 

@@ -25,7 +25,9 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial import cKDTree
 
+from scenekit.scan.closed_doors import closed_doors
 from scenekit.scan.config import StructureConfig
+from scenekit.scan.footprint import Footprint, seen_through
 from scenekit.scan.geometry import (
     F64,
     I64,
@@ -51,6 +53,7 @@ class _Face:
     z1: float
     count: int
     points: F64
+    views: F64 | None = None  # the sensor position that saw each point
 
 
 @dataclass
@@ -68,6 +71,8 @@ class WallModel:
     """Whether the wall bounds the building (floor on one side only); None: not decided."""
     top_z: float | None = None
     """Height the wall rises to [m]: the higher ceiling of the rooms on its two sides."""
+    closed: list[Rect] = field(default_factory=list)
+    """The door openings seen closed (a leaf recessed into the wall): always a door quad."""
 
     @property
     def direction(self) -> F64:
@@ -134,9 +139,13 @@ def ransac_plane(cloud: Any, distance_m: float, iterations: int) -> tuple[F64, I
 
 
 def _ransac_planes(
-    points: F64, cfg: StructureConfig
+    points: F64, cfg: StructureConfig, view_origins: F64 | None = None
 ) -> list[tuple[F64, float, npt.NDArray[np.int64]]]:
-    """Planes (unit normal, offset [m], inlier indices) found one after another, largest first."""
+    """Planes (unit normal, offset [m], inlier indices) found one after another, largest first.
+
+    With ``view_origins`` (the sensor position that saw each point), the far faces of the
+    walls found are searched for afterwards (:func:`~scenekit.scan.far_faces.far_faces`).
+    """
     from scenekit.o3d import import_open3d
 
     o3d = import_open3d()
@@ -172,6 +181,11 @@ def _ransac_planes(
             continue
         out.append((n, -d / scale, remaining[good]))
         remaining = np.delete(remaining, good)
+    if view_origins is not None and cfg.find_far_faces:
+        from scenekit.scan.far_faces import far_faces
+
+        more, remaining = far_faces(points, normals, remaining, out, view_origins, cfg)
+        out += more
     return out
 
 
@@ -202,20 +216,26 @@ def _dominant_yaw(
 
 
 def _split_face(normal: F64, pts: F64, cfg: StructureConfig, origins: F64 | None) -> list[_Face]:
-    """Split a vertical plane's points where they leave a gap; orient each face towards its viewers."""
+    """Split a vertical plane's points where they leave a gap, and by the side they were seen
+    from (a surface is seen from one side: a thin wall's two faces can share one RANSAC band);
+    each face's normal points towards its viewers."""
     u_axis = np.array([-normal[1], normal[0], 0.0])
     u = pts @ u_axis
     order = np.argsort(u)
     us = u[order]
     cuts = np.nonzero(np.diff(us) > cfg.wall_gap_m)[0]
-    faces: list[_Face] = []
+    parts: list[tuple[npt.NDArray[np.int64], F64]] = []
     for idx in np.split(order, cuts + 1):
+        if origins is None:
+            parts.append((idx, normal.copy()))
+            continue
+        front = ((origins[idx] - pts[idx]) @ normal) >= 0
+        parts += [(idx[front], normal.copy()), (idx[~front], -normal)]
+    faces: list[_Face] = []
+    for idx, n in parts:
         seg = pts[idx]
         if len(seg) < cfg.min_plane_points // 3:
             continue
-        n = normal.copy()
-        if origins is not None and float(((origins[idx] - seg) @ n).mean()) < 0:
-            n = -n
         su = seg @ np.array([-n[1], n[0], 0.0])
         faces.append(
             _Face(
@@ -227,6 +247,7 @@ def _split_face(normal: F64, pts: F64, cfg: StructureConfig, origins: F64 | None
                 z1=float(np.percentile(seg[:, 2], 99.5)),
                 count=len(seg),
                 points=seg,
+                views=None if origins is None else origins[idx],
             )
         )
     return faces
@@ -303,15 +324,14 @@ def _floor_height(
 def _wall_top(
     points: F64,
     vertical: list[tuple[F64, npt.NDArray[np.int64]]],
-    inside_lo: F64,
-    inside_hi: F64,
+    building: Footprint,
 ) -> float | None:
     """Highest wall return inside the building [m]: 99.5th percentile of vertical-plane points."""
     zs = [points[idx, 2] for _, idx in vertical]
     if not zs:
         return None
     pts = points[np.concatenate([idx for _, idx in vertical])]
-    inside = np.all((pts[:, :2] > inside_lo) & (pts[:, :2] < inside_hi), axis=1)
+    inside = building.contains(pts[:, :2])
     if inside.sum() < 10:
         return None
     return float(np.percentile(pts[inside, 2], 99.5))
@@ -430,7 +450,8 @@ def _drop_shadowed(faces: list[_Face], cfg: StructureConfig) -> list[_Face]:
 
 
 def _drop_fronts(walls: list[WallModel], depth_m: float = 0.8) -> list[WallModel]:
-    """Drop one-face walls standing up to ``depth_m`` [m] in front of a longer parallel wall.
+    """Drop one-face walls standing up to ``depth_m`` [m] in front of a longer parallel wall
+    that it overlaps by 40 % of its length at least.
 
     Under an inferred ceiling a shelf's front rises above the sensor like a wall (the sensor
     never sees over it in a small room); it is shorter than the wall it stands against, in
@@ -444,14 +465,35 @@ def _drop_fronts(walls: list[WallModel], depth_m: float = 0.8) -> list[WallModel
             if b is a or a.both_faces or abs(d) < 0.98 or b.length() <= a.length():
                 continue
             off, u0, u1 = (a.offset, a.u0, a.u1) if d > 0 else (-a.offset, -a.u1, -a.u0)
-            gap = abs(off - b.offset) - 0.5 * (a.thickness + b.thickness)
+            # a's seen face vs b's face on the same side (a's normal points at its viewers);
+            # a one-face wall's slab is a default thickness and may overlap b's
+            side = 1.0 if d > 0 else -1.0
+            gap = side * ((off + side * 0.5 * a.thickness) - (b.offset + side * 0.5 * b.thickness))
             overlap = min(u1, b.u1) - max(u0, b.u0)
-            if -0.05 <= gap <= depth_m and overlap > 0.8 * a.length():
+            if 0.02 <= gap <= depth_m and overlap > 0.4 * a.length():
                 front = True
                 break
         if not front:
             keep.append(a)
     return keep
+
+
+def _back_to_back(a: _Face, b: _Face, cfg: StructureConfig) -> bool:
+    """Whether ``a`` and ``b`` are the two faces of one wall: opposite normals, ``b`` a
+    plausible thickness behind ``a`` (away from ``a``'s viewers), overlapping by 20 cm."""
+    if float(a.normal @ b.normal) > -0.98:
+        return False
+    bu = sorted((-b.u0, -b.u1))
+    overlap = min(a.u1, bu[1]) - max(a.u0, bu[0])
+    sep = a.offset + b.offset
+    return 0.02 < sep < cfg.max_wall_thickness_m and overlap > 0.2
+
+
+def _backs(short: list[_Face], walls: list[_Face], cfg: StructureConfig) -> list[_Face]:
+    """The faces of ``short`` (too low to be walls on their own) that are the far face of a
+    wall face in ``walls``: seen from a room only up to the sensor's reach, the wall's other
+    side is still its other side."""
+    return [f for f in short if any(_back_to_back(w, f, cfg) for w in walls)]
 
 
 def _walls_from_faces(faces: list[_Face], cfg: StructureConfig) -> list[WallModel]:
@@ -477,10 +519,8 @@ def _walls_from_faces(faces: list[_Face], cfg: StructureConfig) -> list[WallMode
             if dot > 0:  # same facing: one face if coplanar and overlapping/adjacent
                 if abs(b_off - a.offset) < cfg.merge_offset_m and overlap > -cfg.wall_gap_m:
                     pairs.append((i, j))
-            else:  # opposite facing: b must lie behind a (a's normal points away from b)
-                sep = a.offset - b_off
-                if 0.02 < sep < cfg.max_wall_thickness_m and overlap > 0.2:
-                    pairs.append((i, j))
+            elif _back_to_back(a, b, cfg):
+                pairs.append((i, j))
     roots = _union_find(len(faces), pairs)
     walls: list[WallModel] = []
     for root in sorted(set(roots)):
@@ -610,10 +650,22 @@ def _openings(
     cross = (np.sign(do) != np.sign(dp)) & (np.abs(dp) > half) & (np.abs(do) > half)
     cu = np.zeros(0)
     cz = np.zeros(0)
+    # where each passing ray is inside the slab: its extremes over both faces bound the
+    # opening (a steep ray under a lintel touches it at one face, lower at the centre)
+    reach = np.zeros((4, 0))  # u min, u max, z min, z max
     if cross.any():
         s = do[cross] / (do[cross] - dp[cross])
         x = ray_origins[cross] + s[:, None] * (cloud[cross] - ray_origins[cross])
         cu, cz = x @ u_axis, x[:, 2]
+        faces = []
+        for face in (-0.5 * wall.thickness, 0.5 * wall.thickness):
+            sf = (do[cross] - face) / (do[cross] - dp[cross])
+            xf = ray_origins[cross] + sf[:, None] * (cloud[cross] - ray_origins[cross])
+            faces.append((xf @ u_axis, xf[:, 2]))
+        (ua, za), (ub, zb) = faces
+        reach = np.stack(
+            [np.minimum(ua, ub), np.maximum(ua, ub), np.minimum(za, zb), np.maximum(za, zb)]
+        )
         iu = np.floor((cu - wall.u0) / g).astype(np.int64)
         iz = np.floor((cz - z0) / g).astype(np.int64)
         ok = (iu >= 0) & (iu < nu) & (iz >= 0) & (iz < nz)
@@ -637,6 +689,10 @@ def _openings(
     on = np.abs(dp) <= half
     hu = cloud[on] @ u_axis
     hz = cloud[on][:, 2]
+    # returns well inside the slab, off both face planes: the reveal of an opening (jambs,
+    # lintel soffit, sill), which lie on its edges
+    hd = dp[on]
+    reveal = np.abs(hd) < 0.5 * wall.thickness - 0.03
     if on.any():
         x = cloud[on]
         iu = np.floor((x @ u_axis - wall.u0) / g).astype(np.int64)
@@ -663,15 +719,25 @@ def _openings(
         m = 3 * g  # cells at the edge may lack the votes to be open: look 3 cells beyond
         near = (cu > rect.u0 - m) & (cu < rect.u1 + m) & (cz > rect.z0 - m) & (cz < rect.z1 + m)
         if near.sum() >= 20:
-            lo_u, hi_u = np.percentile(cu[near], [0.2, 99.8])
-            lo_z, hi_z = np.percentile(cz[near], [0.2, 99.8])
+            lo_u = float(np.percentile(reach[0, near], 0.2))
+            hi_u = float(np.percentile(reach[1, near], 99.8))
+            lo_z = float(np.percentile(reach[2, near], 0.2))
+            hi_z = float(np.percentile(reach[3, near], 99.8))
             # halfway to the nearest wall return beyond each edge (the sensor's sampling gap)
             rows = (hz > lo_z) & (hz < hi_z)
-            cols = (hu > lo_u) & (hu < hi_u)
-            lo_u = _halfway(lo_u, hu[rows & (hu <= lo_u) & (hu > lo_u - 5 * g)], -1)
-            hi_u = _halfway(hi_u, hu[rows & (hu >= hi_u) & (hu < hi_u + 5 * g)], +1)
-            lo_z = _halfway(lo_z, hz[cols & (hz <= lo_z) & (hz > lo_z - 5 * g)], -1)
-            hi_z = _halfway(hi_z, hz[cols & (hz >= hi_z) & (hz < hi_z + 5 * g)], +1)
+            # the lintel and sill are looked for away from the jambs (their returns line
+            # the opening's sides at every height)
+            inset = 0.1 * (hi_u - lo_u)
+            cols = (hu > lo_u + inset) & (hu < hi_u - inset)
+            m_lo_u = rows & (hu <= lo_u) & (hu > lo_u - 5 * g)
+            m_hi_u = rows & (hu >= hi_u) & (hu < hi_u + 5 * g)
+            m_lo_z = cols & (hz <= lo_z) & (hz > lo_z - 5 * g)
+            m_hi_z = cols & (hz >= hi_z) & (hz < hi_z + 5 * g)
+            t = wall.thickness
+            lo_u = _halfway(lo_u, hu[m_lo_u], -1, _across(hu, hd, m_lo_u & reveal, t))
+            hi_u = _halfway(hi_u, hu[m_hi_u], +1, _across(hu, hd, m_hi_u & reveal, t))
+            lo_z = _halfway(lo_z, hz[m_lo_z], -1, _across(hz, hd, m_lo_z & reveal, t))
+            hi_z = _halfway(hi_z, hz[m_hi_z], +1, _across(hz, hd, m_hi_z & reveal, t))
             rect = Rect(float(lo_u), float(hi_u), float(max(lo_z, z0)), float(min(hi_z, z1)))
         if (
             rect.u1 - rect.u0 < cfg.opening_min_width_m
@@ -737,8 +803,21 @@ def _walked_through(
     return sorted(out, key=lambda o: o[1].u0)
 
 
-def _halfway(edge: float, beyond: F64, side: int) -> float:
-    """Move an opening edge halfway to the closest wall return beyond it (if any)."""
+def _across(coord: F64, depth: F64, sel: npt.NDArray[np.bool_], thickness: float) -> F64 | None:
+    """``coord`` of the selected in-slab returns when they spread across the wall's depth
+    (a jamb, soffit or sill does; a glass pane or door leaf lies at one depth), else None."""
+    if int(sel.sum()) < 3:
+        return None
+    p10, p90 = np.percentile(depth[sel], [10, 90])
+    return coord[sel] if p90 - p10 >= max(0.04, 0.25 * thickness) else None
+
+
+def _halfway(edge: float, beyond: F64, side: int, reveal: F64 | None = None) -> float:
+    """Move an opening edge halfway to the closest wall return beyond it (if any); onto the
+    closest ``reveal`` return when there is one (a jamb, soffit or sill is the edge itself:
+    at least 3 returns, so one stray point does not decide)."""
+    if reveal is not None and reveal.size >= 3:
+        return float(np.sort(reveal)[-3] if side < 0 else np.sort(reveal)[2])
     if beyond.size == 0:
         return edge
     wall = float(beyond.max() if side < 0 else beyond.min())
@@ -877,7 +956,7 @@ def extract_structure(
     """
     from scenekit.errors import ScenekitError
 
-    planes = _ransac_planes(points, cfg)
+    planes = _ransac_planes(points, cfg, view_origins)
     cos_v = np.cos(np.radians(cfg.vertical_tol_deg))
     sin_v = np.sin(np.radians(cfg.vertical_tol_deg))
     horizontal: list[tuple[float, npt.NDArray[np.int64]]] = []
@@ -899,9 +978,10 @@ def extract_structure(
     floor_z = _floor_height(big, points, sensor_z, view_origins)
     floor_pts = np.concatenate([points[idx] for z, idx in horizontal if abs(z - floor_z) < 0.05])
     # the building: where its floor is (outdoor returns seen through windows are not walls)
-    inside_lo = np.percentile(floor_pts[:, :2], 0.5, axis=0) - 0.5
-    inside_hi = np.percentile(floor_pts[:, :2], 99.5, axis=0) + 0.5
-    wall_top_z = _wall_top(points, vertical, inside_lo, inside_hi)
+    building = Footprint(
+        floor_pts[:, :2], None if view_origins is None else np.unique(view_origins[:, :2], axis=0)
+    )
+    wall_top_z = _wall_top(points, vertical, building)
     ceiling_z, ceiling_inferred = _ceiling(big, floor_z, sensor_z, wall_top_z, cfg)
     for z, idx in horizontal:
         if abs(z - floor_z) < 0.05 or abs(z - ceiling_z) < 0.05:
@@ -944,6 +1024,8 @@ def extract_structure(
                 snapped.append((n, idx))
             vertical = snapped
     faces: list[_Face] = []
+    short: list[tuple[_Face, npt.NDArray[np.int64]]] = []  # low faces: walls' far sides?
+    beyond: list[tuple[_Face, npt.NDArray[np.int64]]] = []  # off the floor seen: outdoors?
     r_o = view_origins if ray_origins is None else ray_origins
     r_p = points if ray_points is None else ray_points
     for n, idx in vertical:
@@ -953,18 +1035,32 @@ def extract_structure(
             face_top, face_cover = _local_ceiling(face, high, need_top, cover_z)
             tall = face.z1 >= face_top and face.z1 - face.z0 >= cfg.min_wall_height_m
             mid = np.median(face.points[:, :2], axis=0)
-            inside = bool(np.all((mid > inside_lo) & (mid < inside_hi)))
+            inside = bool(building.contains(mid)[0])
             low = face.z0 <= floor_z + 1.0
             top = _top_coverage(face, face_cover)
-            if (
-                face.u1 - face.u0 >= cfg.min_wall_length_m
-                and tall
-                and inside
-                and low
-                and top >= cfg.min_top_coverage
-            ):
+            if face.u1 - face.u0 < cfg.min_wall_length_m or not low:
+                continue
+            if not inside:
+                if tall and top >= cfg.min_top_coverage and face.views is not None:
+                    beyond.append((face, idx))
+            elif tall and top >= cfg.min_top_coverage:
                 faces.append(face)
                 used[idx] = True
+            else:
+                short.append((face, idx))
+    # off the floor seen, a face seen directly (not through an accepted wall) is a wall too:
+    # the far end of a room whose floor a tilted-up LiDAR hardly saw
+    bounds = [(f.normal, f.offset, f.u0, f.u1, f.z0, f.z1) for f in faces]
+    for face, idx in beyond:
+        assert face.views is not None
+        if not seen_through(face.points, face.views, bounds):
+            faces.append(face)
+            used[idx] = True
+    backs = _backs([f for f, _ in short], faces, cfg)
+    for face, idx in short:
+        if any(face is b for b in backs):
+            faces.append(face)
+            used[idx] = True
     walls = _merge_doorways(_walls_from_faces(faces, cfg), cfg)
     if ceiling_inferred is not None:
         walls = _drop_fronts(walls)
@@ -1051,6 +1147,20 @@ def extract_structure(
             w.openings = _openings(w, r_p, r_o, floor_z, top, cfg, empty_rays)
         if path is not None:
             w.openings = _walked_through(w, w.openings, path, floor_z, top, cfg)
+        if cfg.find_closed_doors:
+            w.closed = closed_doors(
+                w.normal,
+                w.offset,
+                w.direction,
+                (w.u0, w.u1),
+                w.thickness,
+                r_p,
+                floor_z,
+                top,
+                cfg,
+                [r for _, r in w.openings],
+            )
+            w.openings = sorted(w.openings + [("door", r) for r in w.closed], key=lambda o: o[1].u0)
         rects = wall_rectangles(w.u0, w.u1, floor_z, top, [r for _, r in w.openings])
         o = w.origin
         quads = [quad_mesh(wall_quad(o, w.direction, r)) for r in rects]
@@ -1062,7 +1172,7 @@ def extract_structure(
                     *quad_mesh(wall_quad(o, w.direction, r)),
                 )
                 n_win += 1
-            elif cfg.doors_closed:
+            elif cfg.doors_closed or any(r is c for c in w.closed):
                 objects[f"door_{n_door:03d}"] = ("door", *quad_mesh(wall_quad(o, w.direction, r)))
                 n_door += 1
     walls_sorted = sorted(walls, key=_wall_order)

@@ -56,7 +56,7 @@ EMBAG = "embarktrucks/embag test (MIT)"
 CORPUS: dict[str, Case] = {
     # ------------------------------------------------------------------ E57
     "pumpAVisualReferenceImage.e57": Case(
-        PYE57, "MIT", (1, 155201, "terrestrial_scanner"), ("RC003", "RC005")
+        PYE57, "MIT", (1, 155201, "terrestrial_scanner"), ("RC003", "RC005", "RC008")
     ),
     "testWithNormals.e57": Case(PYE57, "MIT", (1, 2, "terrestrial_scanner")),
     "translationWithoutRotation.e57": Case(PYE57, "MIT", (1, 4, "terrestrial_scanner")),
