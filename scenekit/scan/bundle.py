@@ -25,7 +25,6 @@ from __future__ import annotations
 import csv
 import io
 import math
-import tomllib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,6 +36,7 @@ import numpy.typing as npt
 from scenekit.atomic import atomic_dir
 from scenekit.confine import confined
 from scenekit.errors import OutputExistsError, ScenekitError
+from scenekit.tomlfile import load_toml
 
 __all__ = [
     "BUNDLE_FORMAT",
@@ -567,10 +567,7 @@ def read_bundle(root: Path) -> Bundle:
         raise BundleError(
             f"not a scan bundle: no {BUNDLE_TOML}", path=root, hint="see docs/bundle-format.md"
         )
-    try:
-        doc = tomllib.loads(toml_path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise BundleError(f"invalid TOML: {exc}", path=toml_path) from None
+    doc = load_toml(toml_path, BUNDLE_TOML, BundleError)
     if doc.get("format") != BUNDLE_FORMAT:
         raise BundleError(
             f"format must be {BUNDLE_FORMAT!r}, got {doc.get('format')!r}", path=toml_path

@@ -92,6 +92,7 @@ def object_evidence(
             intensity_rel=None if band is None else round(band[0], 3),
             intensity_rel_p10=None if band is None else round(band[1], 3),
             intensity_rel_p90=None if band is None else round(band[2], 3),
+            rooms=tuple(w.rooms) or None,
         )
     per_room = {name: room.inferred for name, room in structure.rooms}
     for name, (cat, _, _) in structure.objects.items():

@@ -71,6 +71,8 @@ class WallModel:
     """Whether the wall bounds the building (floor on one side only); None: not decided."""
     top_z: float | None = None
     """Height the wall rises to [m]: the higher ceiling of the rooms on its two sides."""
+    rooms: list[str] = field(default_factory=list)
+    """The rooms on either side (named by their ceiling objects); empty: one room only."""
     closed: list[Rect] = field(default_factory=list)
     """The door openings seen closed (a leaf recessed into the wall): always a door quad."""
 
@@ -476,6 +478,17 @@ def _drop_fronts(walls: list[WallModel], depth_m: float = 0.8) -> list[WallModel
         if not front:
             keep.append(a)
     return keep
+
+
+def _adjacent_rooms(
+    wall: WallModel, label_at: Any, names: dict[int, str], samples: int = 7
+) -> list[str]:
+    """Names of the rooms 0.3 m beyond either face of ``wall``, sampled along its length."""
+    u = np.linspace(wall.u0, wall.u1, samples + 2)[1:-1]
+    line = wall.origin[None, :] + u[:, None] * wall.direction[None, :]
+    side = (0.5 * wall.thickness + 0.3) * wall.normal
+    labels = label_at(np.concatenate([(line + side)[:, :2], (line - side)[:, :2]]))
+    return sorted({names[int(k)] for k in labels if int(k) in names})
 
 
 def _back_to_back(a: _Face, b: _Face, cfg: StructureConfig) -> bool:
@@ -1110,6 +1123,9 @@ def extract_structure(
             probe = np.array([(mid + side)[:2], (mid - side)[:2]])
             tops = plan.room_ceiling_at(probe)
             w.top_z = float(np.nanmax(tops)) if np.isfinite(tops).any() else ceiling_z
+        names = {room.label: name for name, room in rooms}
+        for w in walls:
+            w.rooms = _adjacent_rooms(w, plan.label_at, names)
         observed = [r.ceiling_z for _, r in rooms if r.inferred is None]
         ceiling_z = max(r.ceiling_z for _, r in rooms)
         inferred = [r for _, r in rooms if r.inferred is not None]

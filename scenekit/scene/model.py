@@ -93,6 +93,11 @@ class Evidence(_Strict):
     )
     intensity_rel_p10: float | None = Field(None, ge=0, description="10th percentile of the same")
     intensity_rel_p90: float | None = Field(None, ge=0, description="90th percentile of the same")
+    rooms: tuple[str, ...] | None = Field(
+        None,
+        description="the rooms on either side of a wall, named by their ceiling objects "
+        "(two: a partition between them; one: it bounds that room only)",
+    )
 
     @property
     def measured_thickness_m(self) -> float | None:

@@ -17,6 +17,7 @@ from scenekit.scan.evaluate import (
     opening_scores,
     room_ceiling_errors,
     sample_objects,
+    wall_material_agreement,
 )
 from scenekit.scan.geometry import polygon_distance, transform_points
 from scenekit.scan.simulate import SimConfig, effective_config, make_trajectory, simulate_bundle
@@ -258,12 +259,19 @@ def test_level_mount_twin(varied_bundle: Path, tmp_path: Path) -> None:
     assert windows["found"] >= 5  # from empty rays (0 before); corners: the top is not seen
 
 
-def test_tilted_mount_per_room_ceilings(tmp_path: Path) -> None:
+@pytest.fixture(scope="module")
+def tilted(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
+    """Seed 0 tilted 20 deg up: the bundle and its scored reconstruction (one for both tests)."""
+    tmp = tmp_path_factory.mktemp("tilted")
+    bundle = tmp / "bundle"
+    simulate_bundle(bundle, SMALL.model_copy(update={"mount": "tilted"}))
+    return bundle, _reconstruct_and_score(bundle, tmp / "scene")
+
+
+def test_tilted_mount_per_room_ceilings(tilted: tuple[Path, dict[str, Any]]) -> None:
     """Tilted 20 deg up, the ceilings are seen: each room gets its own (a dropped corridor
     2.55 m next to 2.95-3.95 m rooms), within 10 cm where observed."""
-    bundle = tmp_path / "tilted"
-    simulate_bundle(bundle, SMALL.model_copy(update={"mount": "tilted"}))
-    got = _reconstruct_and_score(bundle, tmp_path / "scene")
+    _, got = tilted
     rooms = {r["room"]: r for r in got["ceilings"]["rooms"]}
     assert abs(rooms["corridor"]["error_m"]) < 0.1, (rooms, got["result"].structure.rooms)
     close = [r for r in rooms.values() if r["error_m"] is not None and abs(r["error_m"]) < 0.1]
@@ -271,3 +279,36 @@ def test_tilted_mount_per_room_ceilings(tmp_path: Path) -> None:
     heights = {round(r.ceiling_z, 1) for _, r in got["result"].structure.rooms}
     assert len(heights) >= 3
     assert got["fscore_5cm"] > 0.6  # measured 0.78
+    # the recessed door (its leaf 10 cm inside the partition) is found although no ray passes
+    assert got["openings"]["door_recall_by_leaf"]["recessed"] == 1.0
+
+
+def test_tilted_mount_materials_from_evidence(tilted: tuple[Path, dict[str, Any]]) -> None:
+    """Walls get their material from what the scan measured: the wing's 15 cm drywall
+    partition (both faces seen, between two rooms) is plasterboard, the exterior walls and
+    the 20-27 cm partitions concrete, every wall as the truth has it."""
+    bundle, got = tilted
+    walls = [o for o in got["scene"].objects if o.category == "wall"]
+    thin = [o for o in walls if o.evidence and o.evidence.measured_thickness_m is not None]
+    thin = [o for o in thin if o.evidence and (o.evidence.measured_thickness_m or 1.0) < 0.16]
+    assert thin, [(o.name, o.evidence) for o in walls]
+    for o in thin:
+        assert o.evidence is not None and o.evidence.exterior is False
+        assert o.evidence.rooms is not None and len(o.evidence.rooms) == 2  # between two rooms
+        assert o.material is not None and o.material.itu_type == "plasterboard"
+        assert o.provenance is not None and o.provenance.decided_by == "evidence"
+    for o in walls:
+        if o.evidence and o.evidence.exterior:
+            assert o.material is not None and o.material.itu_type == "concrete", o.name
+    doc = _doc(bundle)
+    res = got["result"]
+    b = read_bundle(bundle)
+    assert b.ground_truth is not None
+    _, align = ate_rmse(res.alignment.poses[:, :3, 3], b.ground_truth.matrices()[:, :3, 3])
+    scene_dir = bundle.parent / "scene"
+    twin = [
+        (o.material.itu_type if o.material else None, read_mesh(scene_dir / o.mesh)[0])
+        for o in walls
+    ]
+    agreement = wall_material_agreement(doc, twin, align)
+    assert agreement["agreement"] == 1.0, agreement["confusion"]  # measured 1.0

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import tomllib
 import urllib.parse
 from collections.abc import Iterator
 from contextvars import ContextVar
@@ -30,6 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from scenekit.errors import ConfigError
+from scenekit.tomlfile import load_toml
 
 __all__ = ["DEFAULT_KEY_ENV", "Grant", "granted", "resolve_key", "user_grants_path"]
 
@@ -87,10 +87,7 @@ def _user_grants() -> tuple[Grant, ...]:
     path = user_grants_path()
     if not path.is_file():
         return ()
-    try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise ConfigError(f"cannot read key grants: {exc}", path=path) from None
+    doc = load_toml(path, "key grants")
     out = []
     for i, item in enumerate(doc.get("grant", [])):
         if not (

@@ -10,7 +10,6 @@ from __future__ import annotations
 import hashlib
 import json
 import string
-import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +21,7 @@ from scenekit.materials.checkers.classes import NameClass
 from scenekit.materials.itu import ItuTable
 from scenekit.materials.rules import NamingRules
 from scenekit.resources import prompts_dir
+from scenekit.tomlfile import parse_toml
 
 __all__ = ["MANIFEST", "PLACEHOLDERS", "PromptTemplates", "build_request", "load_prompts"]
 
@@ -85,10 +85,7 @@ def load_prompts(folder: Path | None = None) -> PromptTemplates:
     """Load ``material_check.toml`` and its templates from ``folder`` (default ``prompts/``)."""
     folder = Path(folder) if folder is not None else prompts_dir()
     manifest = folder / MANIFEST
-    try:
-        meta = tomllib.loads(_read(manifest))
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"malformed TOML: {exc}", path=manifest) from None
+    meta = parse_toml(_read(manifest), manifest)
     keys = {"version", "system", "user"}
     if set(meta) != keys or not all(isinstance(meta[k], str) and meta[k] for k in keys):
         raise ConfigError(
