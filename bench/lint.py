@@ -4,7 +4,8 @@ Lints each bundled Sionna RT example scene (munich has 2,367 shapes) and a gener
 20,000-shape scene (20,000 small binary PLY meshes), three ways:
 
 * ``full``: the default (mesh headers and bodies read: NaN, non-triangle, degenerate);
-* ``headers``: ``--no-mesh-data`` (mesh files opened for their header only);
+* ``headers``: ``--no-mesh-data`` (mesh files opened for their header only): the full
+  rule set on mesh headers, the "full lint" of issue #15's targets;
 * ``xml``: the mesh family off (``--ignore SK4``): the XML-only rules.
 
 Then the hostile files of ``tests/lint/test_hostile.py`` (entity bomb, deep nesting, an 11 MiB
@@ -14,9 +15,13 @@ and a one-line scene of 50,000 shapes with missing meshes and dangling refs (100
 lint plus the text report against a bare parse of the same bytes.
 
 ``ratio`` is lint time divided by the time lxml takes to parse the same bytes with the
-same safe parser, both measured in this run (best of ``--repeat``). The mesh cache is
-cleared before every lint, so each measurement reads the mesh files again (the OS page
-cache stays warm). Run: ``python bench/lint.py`` (``--quick`` skips the big scenes).
+same safe parser, both measured in this run: for each mode, a parse and a lint are timed
+in turn ``--repeat`` times and each side takes its fastest (so load from other processes on
+a shared machine, and the state of the CPU caches, hit both sides alike). Before every lint
+the caches that outlive a lint (analysed mesh files, PLY header layouts) are cleared, so
+each measurement reads the mesh files again (the OS page cache stays warm). The last lines
+hold munich against the targets: XML rules <= 5x the parse, full lint (mesh headers) <= 15x.
+Run: ``python bench/lint.py`` (``--quick`` skips the big scenes).
 """
 
 from __future__ import annotations
@@ -32,9 +37,9 @@ from pathlib import Path
 import numpy as np
 from lxml import etree
 
-from scenekit.lint import reporters, rules_mesh
+from scenekit.lint import reporters
 from scenekit.lint.config import LintConfig
-from scenekit.lint.engine import RunSettings, lint_file
+from scenekit.lint.engine import RunSettings, clear_caches, lint_file
 from scenekit.lint.runconfig import CliOverrides, run_from_config
 from scenekit.materials.itu import load_itu_table
 from scenekit.scene.mesh_io import ply_bytes
@@ -119,6 +124,26 @@ def bad_scene(folder: Path, n: int = 50_000) -> Path:
     return path
 
 
+def interleaved(
+    data: bytes, path: Path, modes: dict[str, RunSettings], repeat: int
+) -> tuple[float, dict[str, float]]:
+    """Fastest parse and fastest lint per mode [s]: for each mode, ``repeat`` times a parse
+    and then a lint, so both find the machine (and its caches) in the same state."""
+    parse = float("inf")
+    times = dict.fromkeys(modes, float("inf"))
+    for name, run in modes.items():
+        for _ in range(repeat):
+            t = time.perf_counter()
+            etree.fromstring(data, make_parser())
+            parse = min(parse, time.perf_counter() - t)
+            clear_caches()
+            t = time.perf_counter()
+            result = lint_file(path, run)
+            times[name] = min(times[name], time.perf_counter() - t)
+            assert result is not None
+    return parse, times
+
+
 def sionna_scenes() -> list[Path]:
     spec = importlib.util.find_spec("sionna")
     if spec is None or not spec.submodule_search_locations:
@@ -129,7 +154,7 @@ def sionna_scenes() -> list[Path]:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument(
         "--quick", action="store_true", help="skip san_francisco, florence and the 20k scene"
     )
@@ -160,21 +185,16 @@ def main() -> int:
         for m in modes:
             header += f" {m + ' ms':>10s} {'shapes/s':>9s} {'ratio':>6s}"
         print(header)
+        ratios: dict[str, dict[str, float]] = {}
         for path in paths:
             data = path.read_bytes()
             root = etree.fromstring(data, make_parser())
             shapes = sum(1 for _ in root.iter("shape"))
-            parse = best(lambda data=data: etree.fromstring(data, make_parser()), args.repeat)
+            parse, times = interleaved(data, path, modes, args.repeat)
             row = f"{path.stem:32s} {shapes:7d} {parse * 1e3:9.1f}"
-            for run in modes.values():
-
-                def once(run: RunSettings = run, path: Path = path) -> None:
-                    rules_mesh._cache.clear()
-                    result = lint_file(path, run)
-                    assert result is not None
-
-                t = best(once, args.repeat)
+            for t in times.values():
                 row += f" {t * 1e3:10.1f} {shapes / t:9.0f} {t / parse:6.1f}"
+            ratios[path.stem] = {name: t / parse for name, t in times.items()}
             print(row, flush=True)
 
         full = modes["full"]
@@ -204,6 +224,11 @@ def main() -> int:
             f"\n{n_bad} bad shapes ({2 * n_bad} findings): lint + text report {t:.2f} s, "
             f"{t / parse:.0f}x a bare parse ({parse * 1e3:.0f} ms)"
         )
+    if "munich" in ratios:
+        got = ratios["munich"]
+        for mode, what, target in (("xml", "XML rules", 5), ("headers", "full lint, headers", 15)):
+            verdict = "ok" if got[mode] <= target else "over"
+            print(f"munich {what}: {got[mode]:.1f}x the parse (target <= {target}x: {verdict})")
     return 0
 
 

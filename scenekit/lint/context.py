@@ -8,6 +8,7 @@ type, thickness and colour only.
 
 from __future__ import annotations
 
+import functools
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -18,7 +19,13 @@ from lxml import etree
 
 from scenekit.lint.findings import Finding, Fix
 from scenekit.lint.locator import Locator, Tag
-from scenekit.scene.mitsuba_xml import legacy_itu_type, material_name, object_name
+from scenekit.scene.mitsuba_xml import (
+    MITSUBA_ATTRIBUTES,
+    known_markup,
+    legacy_itu_type,
+    material_name,
+    object_name,
+)
 
 if TYPE_CHECKING:
     from scenekit.materials.itu import ItuTable
@@ -28,9 +35,10 @@ PARAM_RE = re.compile(r"\$([A-Za-z_][A-Za-z0-9_]*)")
 COLOR_NAMES = ("color", "reflectance", "base_color")
 
 
-@dataclass
+@dataclass(slots=True, eq=False)
 class Material:
-    """A bsdf Sionna RT processes (top level or directly inside a shape)."""
+    """A bsdf Sionna RT processes (top level or directly inside a shape); compared (and
+    hashed) by identity, like the element it stands for."""
 
     elem: etree._Element
     id: str | None
@@ -56,7 +64,7 @@ class Material:
         return self.legacy or self.type in RADIO_TYPES
 
 
-@dataclass
+@dataclass(slots=True)
 class Shape:
     """A ``<shape>`` element and the material it ends up with."""
 
@@ -99,11 +107,27 @@ class Doc:
     data: bytes
     root: etree._Element
     locator: Locator
-    index: dict[etree._Element, int] = field(default_factory=dict)
+    _index: dict[etree._Element, int] | None = field(default=None, repr=False)
 
-    def __post_init__(self) -> None:
-        if not self.index:
-            self.index = {e: i for i, e in enumerate(self.root.iter(etree.Element))}
+    @property
+    def index(self) -> dict[etree._Element, int]:
+        """Each element's position in document order (built on first use: positions are
+        needed only for findings)."""
+        if self._index is None:
+            self._index = {e: i for i, e in enumerate(self.root.iter(etree.Element))}
+        return self._index
+
+    @functools.cached_property
+    def known_markup(self) -> bool:
+        """No namespace, and only elements and attributes Mitsuba accepts (SK010/SK011
+        cannot fire here, and only object elements carry ids)."""
+        return b"xmlns" not in self.data and known_markup(self.root)
+
+    @functools.cached_property
+    def may_have_params(self) -> bool:
+        """Whether an attribute value may hold a ``$`` (written, or as a character reference)."""
+        data = self.data
+        return b"$" in data or (b"&" in data and b"&#" in data)  # one-byte searches are fast
 
 
 @dataclass
@@ -120,13 +144,14 @@ class Context:
     root: etree._Element
     locator: Locator
     settings: Settings
-    elements: list[etree._Element]
     findings: list[Finding] = field(default_factory=list)
     defaults: dict[str, str] = field(default_factory=dict)
     ids: dict[str, list[etree._Element]] = field(default_factory=dict)
     materials: list[Material] = field(default_factory=list)
     shapes: list[Shape] = field(default_factory=list)
     referenced: set[str] = field(default_factory=set)
+    refs: list[etree._Element] = field(default_factory=list)  # every <ref>, assembled order
+    bare_refs: list[etree._Element] = field(default_factory=list)  # the refs without an id
     has_includes: bool = False  # an <include> could not be resolved: ids may be missing
     enabled: frozenset[str] | None = None  # the codes this file reports (None: every rule)
     docs: list[Doc] = field(default_factory=list)
@@ -134,26 +159,49 @@ class Context:
     _doc_of: dict[etree._Element, Doc] = field(default_factory=dict)
     _included: dict[etree._Element, etree._Element] = field(default_factory=dict)
     _parent: dict[etree._Element, etree._Element] = field(default_factory=dict)
+    _elements: list[etree._Element] | None = None
 
     def wants(self, code: str) -> bool:
         """Whether ``code`` is reported for this file (to skip work nobody reads)."""
         return self.enabled is None or code in self.enabled
 
     def __post_init__(self) -> None:
-        main = Doc(self.path, self.data, self.root, self.locator)
-        self.docs = [main]
-        self._doc_of = dict.fromkeys(main.index, main)
+        self.docs = [Doc(self.path, self.data, self.root, self.locator)]
+
+    @property
+    def elements(self) -> list[etree._Element]:
+        """The assembled scene's elements in document order (listed on first use)."""
+        if self._elements is None:
+            self._elements = list(self.root.iter(etree.Element))
+        return self._elements
+
+    @elements.setter
+    def elements(self, value: list[etree._Element]) -> None:
+        self._elements = value
+
+    @property
+    def plain(self) -> bool:
+        """No fragment spliced in, no ``$``, and only markup Mitsuba accepts: the structure
+        can be read from the object elements alone, values as written (see
+        :func:`build_structure`)."""
+        main = self.docs[0]
+        return not self._included and not main.may_have_params and main.known_markup
 
     @property
     def main(self) -> Doc:
         """The file the user named."""
         return self.docs[0]
 
-    @property
+    @functools.cached_property
     def scene_dir(self) -> Path:
         """Folder that relative mesh paths resolve against (the main file's, in fragments too:
         Mitsuba resolves them with the scene's file resolver)."""
         return self.path.parent
+
+    @functools.cached_property
+    def scene_dir_str(self) -> str:
+        """``str(scene_dir)``, made once (mesh paths are joined to it as strings)."""
+        return str(self.scene_dir)
 
     def resolve(self, rel: Path) -> Path:
         """Where Mitsuba finds a relative resource: ``<path>`` folders, then the scene's."""
@@ -186,7 +234,9 @@ class Context:
 
     def doc(self, elem: etree._Element | None) -> Doc:
         """The file ``elem`` comes from (the main file for None)."""
-        return self._doc_of.get(elem, self.docs[0]) if elem is not None else self.docs[0]
+        if elem is None or not self._doc_of:
+            return self.docs[0]
+        return self._doc_of.get(elem, self.docs[0])
 
     def in_main(self, elem: etree._Element) -> bool:
         """Whether ``elem`` is in the main file (the only file ``--fix`` edits)."""
@@ -315,34 +365,106 @@ def find_prop(
     return None
 
 
-def build_structure(ctx: Context) -> None:
-    """Fill ``ctx.defaults``, ``ids``, ``materials``, ``shapes`` and ``referenced``.
+STRUCTURE_TAGS: tuple[str, ...] = (
+    *(tag for tag, allowed in MITSUBA_ATTRIBUTES.items() if "id" in allowed),
+    "default",
+)
+"""The elements the structure is made of: those that may carry an id (objects, ``<ref>``,
+``<alias>``, ``<scene>``) and ``<default>``. In a file of :attr:`Doc.known_markup` no other
+element has an id, so the structure pass skips the properties (most of a scene)."""
 
-    Sionna's ``process_xml`` sees the main file's text only: the legacy ``mat-itu_*`` rewrite
-    and its "bsdf without id" check apply there; a fragment's bsdfs reach Mitsuba as written.
+_getparent: Callable[[etree._Element], etree._Element | None] = etree._Element.getparent
+
+
+@dataclass
+class _Collected:
+    """What the pass over the structure elements finds (besides ``ctx.ids`` & co.)."""
+
+    shapes: list[etree._Element] = field(default_factory=list)
+    shape_ids: list[str | None] = field(default_factory=list)
+    """Each shape's id as written."""
+    top_bsdfs: list[etree._Element] = field(default_factory=list)
+    nested: dict[etree._Element, list[etree._Element]] = field(default_factory=dict)
+    """The bsdfs directly in a shape, by shape."""
+    first_ref: dict[etree._Element, tuple[etree._Element, str | None]] = field(default_factory=dict)
+    """The first ``<ref name="bsdf">`` child and its id as written, by (assembled) parent."""
+
+
+def _collect(ctx: Context) -> _Collected:
+    """One pass in document order: fill ``ctx.ids``, ``defaults``, ``refs`` (and
+    ``bare_refs``) and ``referenced``; collect the shapes, the bsdfs at the top level and
+    directly in a shape, and each element's first ``<ref name="bsdf">`` child.
+
+    A :attr:`Context.plain` scene is read from its :data:`STRUCTURE_TAGS` elements only (no
+    other element has an id there); parents are the assembled ones (:meth:`Context.parent`),
+    so a shape's children are those :meth:`Context.children` lists.
     """
-    shapes: list[etree._Element] = []
-    for elem in ctx.elements:
-        eid = elem.get("id")
+    out = _Collected()
+    root, ids, value, defaults = ctx.root, ctx.ids, ctx.value, ctx.defaults
+    first_ref, add_ref, add_referenced = out.first_ref, ctx.refs.append, ctx.referenced.add
+    add_shape, add_shape_id = out.shapes.append, out.shape_ids.append
+    parent_of = ctx.parent if ctx._parent else _getparent
+    for elem in ctx.root.iter(*STRUCTURE_TAGS) if ctx.plain else ctx.elements:
         tag = elem.tag
-        if eid is not None and tag != "ref":
-            ctx.ids.setdefault(ctx.value(elem, "id") or eid, []).append(elem)
+        raw = eid = elem.get("id")
+        if eid is not None and "$" in eid:
+            eid = value(elem, "id") or eid
+        if tag == "ref":
+            add_ref(elem)
+            if eid is not None:
+                add_referenced(eid)
+            else:
+                ctx.bare_refs.append(elem)
+            if elem.get("name", "bsdf") == "bsdf":
+                parent = parent_of(elem)
+                if parent is not None and parent not in first_ref:
+                    first_ref[parent] = (elem, raw)
+            continue
+        if eid is not None:
+            same = ids.get(eid)
+            if same is None:
+                ids[eid] = [elem]
+            else:
+                same.append(elem)
         if tag == "shape":
-            shapes.append(elem)
-        elif tag == "default" and ctx.is_top(elem):
+            add_shape(elem)
+            add_shape_id(raw)
+        elif tag == "bsdf":
+            parent = parent_of(elem)
+            if parent is root:
+                out.top_bsdfs.append(elem)
+            elif parent is not None and parent.tag == "shape":
+                out.nested.setdefault(parent, []).append(elem)
+        elif tag == "default" and parent_of(elem) is root:
             name = elem.get("name")
-            if name is not None and name not in ctx.defaults:
-                ctx.defaults[name] = elem.get("value", "")
-        elif tag == "ref":
-            rid = elem.get("id")
-            if rid is not None:
-                ctx.referenced.add(ctx.value(elem, "id") or rid)
-    by_elem: dict[etree._Element, Material] = {}
+            if name is not None and name not in defaults:
+                defaults[name] = elem.get("value", "")
+    return out
 
-    def material(elem: etree._Element, top: bool, register: bool = True) -> Material:
-        found = by_elem.get(elem)
-        if found is not None:
-            return found
+
+def _material_child(ctx: Context, shape: etree._Element) -> etree._Element | None:
+    """The shape's first ``<bsdf>`` or ``<ref name="bsdf">`` child: what gives its material."""
+    for c in ctx.children(shape):
+        tag = c.tag
+        if tag == "bsdf" or (tag == "ref" and c.get("name", "bsdf") == "bsdf"):
+            return c
+    return None
+
+
+class _Materials:
+    """The :class:`Material` of each bsdf element, made once (and registered in
+    ``ctx.materials`` unless asked not to)."""
+
+    def __init__(self, ctx: Context) -> None:
+        self.ctx = ctx
+        self.by_elem: dict[etree._Element, Material] = {}
+
+    def get(self, elem: etree._Element, top: bool, register: bool = True) -> Material:
+        """The material ``elem`` defines (``top``: directly under ``<scene>``)."""
+        got = self.by_elem.get(elem)
+        if got is not None:
+            return got
+        ctx = self.ctx
         raw_id = elem.get("id")
         mid = ctx.value(elem, "id") if raw_id is not None else None
         btype = ctx.value(elem, "type") or ""
@@ -355,42 +477,75 @@ def build_structure(ctx: Context) -> None:
             itu_type = ctx.value(type_elem)
         mat = Material(elem, mid, btype, top, legacy, itu_type, type_elem)
         if register:
-            by_elem[elem] = mat
+            self.by_elem[elem] = mat
             ctx.materials.append(mat)
         return mat
 
-    for child in ctx.children(ctx.root):
-        if child.tag == "bsdf":
-            material(child, True)
-    for shape in shapes:
-        for child in ctx.children(shape):
-            if child.tag == "bsdf":
-                material(child, False)
-    mats_by_id = {m.id: m for m in ctx.materials if m.id is not None and m.top_level}
-    for shape in shapes:
-        mat: Material | None = None
-        mat_elem: etree._Element | None = None
-        dangling = False
-        for child in ctx.children(shape):
-            if child.tag == "bsdf":
-                mat, mat_elem = by_elem[child], child
-                break
-            if child.tag == "ref" and child.get("name", "bsdf") == "bsdf":
-                rid = ctx.value(child, "id")
-                mat_elem = child
-                if rid in mats_by_id:
-                    mat = mats_by_id[rid]
-                elif rid in ctx.ids:
-                    target = ctx.ids[rid][0]
-                    if target.tag == "bsdf":
-                        mat = material(target, False, register=False)
-                else:
-                    dangling = True
-                break
-        sid = ctx.value(shape, "id") if shape.get("id") is not None else None
-        ctx.shapes.append(
-            Shape(shape, sid, ctx.value(shape, "type") or "", mat, mat_elem, dangling)
-        )
+
+def build_structure(ctx: Context) -> None:
+    """Fill ``ctx.defaults``, ``ids``, ``refs``, ``materials``, ``shapes`` and ``referenced``.
+
+    Sionna's ``process_xml`` sees the main file's text only: the legacy ``mat-itu_*`` rewrite
+    and its "bsdf without id" check apply there; a fragment's bsdfs reach Mitsuba as written.
+    """
+    found = _collect(ctx)
+    mats = _Materials(ctx)
+    for elem in found.top_bsdfs:
+        mats.get(elem, True)
+    for shape in found.shapes if found.nested else ():
+        for elem in found.nested.get(shape, ()):
+            mats.get(elem, False)
+    by_id = {m.id: m for m in ctx.materials if m.id is not None and m.top_level}
+    value, add, first_ref, nested = ctx.value, ctx.shapes.append, found.first_ref, found.nested
+    for shape, sid in zip(found.shapes, found.shape_ids, strict=True):
+        child, rid = first_ref.get(shape, _NO_REF)
+        mat = by_id.get(rid) if rid is not None and not nested and "$" not in rid else None
+        if mat is not None:  # the usual shape: <ref name="bsdf" id=...> to a top-level bsdf
+            dangling = False
+        else:
+            mat, child, dangling = _material_of(ctx, found, mats, by_id, shape)
+        if sid is not None and "$" in sid:
+            sid = value(shape, "id")
+        stype = shape.get("type")
+        if stype is not None and "$" in stype:
+            stype = value(shape, "type")
+        add(Shape(shape, sid, stype or "", mat, child, dangling))
+
+
+def _material_of(
+    ctx: Context,
+    found: _Collected,
+    mats: _Materials,
+    by_id: dict[str, Material],
+    shape: etree._Element,
+) -> tuple[Material | None, etree._Element | None, bool]:
+    """A shape's material, the child that gives it, and whether that ``<ref>`` dangles."""
+    if shape in found.nested:  # a bsdf child may come before the ref
+        child = _material_child(ctx, shape)
+        if child is not None and child.tag == "bsdf":
+            return mats.by_elem[child], child, False
+        rid = child.get("id") if child is not None else None
+    else:
+        child, rid = found.first_ref.get(shape, _NO_REF)
+    if child is None:
+        return None, None, False
+    if rid is not None and "$" in rid:
+        rid = ctx.value(child, "id")
+    if rid is None:
+        return None, child, True
+    if rid in by_id:
+        return by_id[rid], child, False
+    target = ctx.ids.get(rid)
+    if target is None:
+        return None, child, True
+    return (
+        (mats.get(target[0], False, register=False) if target[0].tag == "bsdf" else None),
+        child,
+        False,
+    )
+
+
+_NO_REF: tuple[None, None] = (None, None)
 
 
 Check = Callable[[Context], None]

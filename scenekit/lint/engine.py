@@ -6,6 +6,8 @@ the paths the user named (missing file, unreadable folder) raises :class:`Scenek
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import os
 import re
 from collections import Counter
@@ -13,10 +15,9 @@ from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from lxml import etree
-
 from scenekit.errors import ConfigError, SceneFormatError
 from scenekit.lint import (
+    meshfiles,
     rules_frequency,
     rules_materials,
     rules_mesh,
@@ -155,8 +156,32 @@ def _relative(path: Path, base: Path) -> str:
 # -- one file --------------------------------------------------------------------------
 
 
+@contextlib.contextmanager
+def _collector_paused() -> Iterator[None]:
+    """Pause the cyclic garbage collector (if it runs) for one file's lint.
+
+    A lint makes tens of thousands of small objects that live until it ends (element
+    proxies, shapes) and no reference cycles: the collector would only traverse them, and
+    everything else alive, several times per file (a third of the time on 20,000 shapes).
+    Reference counting frees them as always; the collector runs again afterwards.
+    """
+    paused = gc.isenabled()
+    if paused:
+        gc.disable()
+    try:
+        yield
+    finally:
+        if paused:
+            gc.enable()
+
+
 def lint_bytes(data: bytes, path: Path, run: RunSettings) -> FileResult | None:
     """Lint one file's bytes; ``None`` when it is XML but not a Mitsuba ``<scene>``."""
+    with _collector_paused():
+        return _lint_bytes(data, path, run)
+
+
+def _lint_bytes(data: bytes, path: Path, run: RunSettings) -> FileResult | None:
     root, early = parse_findings(data, path)
     if root is None:
         return FileResult(path, _finish(early, path, run))
@@ -171,10 +196,7 @@ def lint_bytes(data: bytes, path: Path, run: RunSettings) -> FileResult | None:
             )
         ]
         return FileResult(path, _finish(found, path, run))
-    elements = list(root.iter(etree.Element))
-    ctx = Context(
-        path=path, data=data, root=root, locator=locator, settings=run.settings, elements=elements
-    )
+    ctx = Context(path=path, data=data, root=root, locator=locator, settings=run.settings)
     assemble(ctx)
     build_structure(ctx)
     enabled = _enabled_for(path, run)
@@ -418,6 +440,15 @@ def _first_time(
             seen.add(key)
         out.append(f)
     return out, shared
+
+
+def clear_caches() -> None:
+    """Forget what earlier lints in this process cached about scenes (analysed mesh files,
+    PLY header layouts), so the next lint does all its work again (benchmarks)."""
+    from scenekit.scene import ply
+
+    meshfiles.clear_cache()
+    ply.clear_cache()
 
 
 def explain(code: str) -> str:

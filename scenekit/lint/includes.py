@@ -28,19 +28,25 @@ MAX_INCLUDE_DEPTH = 15
 def assemble(ctx: Context) -> None:
     """Splice every resolvable include into ``ctx.elements`` (recursively, in order), then
     collect the ``<path>`` search folders."""
-    tags = {e.tag for e in ctx.elements}
-    if "include" in tags:
+    has_include = _has(ctx, "include")
+    if has_include:
         _splice(ctx)
-    if "path" in tags or "include" in tags:
+    if has_include or _has(ctx, "path"):
         for elem in ctx.elements:
             if elem.tag == "path":
                 _search_path(ctx, elem)
 
 
+def _has(ctx: Context, tag: str) -> bool:
+    """Whether the main file has a ``<tag>`` element (free when none has: lxml knows the
+    document's tag names)."""
+    return next(ctx.root.iter(tag), None) is not None
+
+
 def _search_path(ctx: Context, elem: etree._Element) -> None:
     """``<path value>``: Mitsuba adds a folder to its resolver, and stops loading when it is
     not there (tried against the file's own folder, then the scene's)."""
-    from scenekit.lint.rules_mesh import inside
+    from scenekit.lint.meshfiles import inside
 
     raw = ctx.value(elem)
     if raw is None:
@@ -127,7 +133,7 @@ def _resolve(raw: str, here: Path, scene_dir: Path) -> Path | None:
 
 
 def _load(ctx: Context, elem: etree._Element, doc: Doc, stack: tuple[str, ...]) -> Doc | None:
-    from scenekit.lint.rules_mesh import inside
+    from scenekit.lint.meshfiles import inside
 
     raw = ctx.value(elem, "filename")
     if raw is None:

@@ -91,8 +91,17 @@ class Locator:
         return self._comments
 
     def has_directives(self) -> bool:
-        """Whether any comment may be a ``scenekit:`` directive (cheap: no scan)."""
-        return _DIRECTIVE_HINT.search(self.data) is not None
+        """Whether any comment may be a ``scenekit:`` directive (cheap: no scan; the few
+        comments a scene has are looked at one by one, many at once with one regex)."""
+        data = self.data
+        at = data.find(b"<!--")
+        for _ in range(64):
+            if at < 0:
+                return False
+            if _DIRECTIVE_HINT.match(data, at):
+                return True
+            at = data.find(b"<!--", at + 4)
+        return _DIRECTIVE_HINT.search(data, at) is not None
 
     def _scan(self) -> None:
         data = self.data

@@ -98,7 +98,7 @@ def parse_findings(data: bytes, path: Path) -> tuple[etree._Element | None, list
     docinfo = tree.docinfo
     if docinfo.doctype or docinfo.internalDTD is not None:
         return None, [_doctype(data, path, max(data.find(b"<!DOCTYPE"), 0))]
-    for node in root.iter(etree.Entity):
+    for node in root.iter(etree.Entity) if b"&" in data else ():  # (no "&": no entity)
         return None, [
             finding(
                 "SK002",

@@ -20,13 +20,12 @@ def check(ctx: Context) -> None:
     table = ctx.settings.itu_table
     if table is None:
         return
-    seen: set[int] = set()
-    used: list[Material] = []
+    distinct: dict[int, Material] = {}
     for shape in ctx.shapes:
         m = shape.material
-        if m is not None and m.is_itu and id(m) not in seen:
-            seen.add(id(m))
-            used.append(m)
+        if m is not None:
+            distinct.setdefault(id(m), m)
+    used = [m for m in distinct.values() if m.is_itu]
     freq = ctx.settings.frequency_hz
     band = ctx.settings.band_hz
     for m in used:

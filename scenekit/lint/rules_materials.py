@@ -60,7 +60,15 @@ def check(ctx: Context) -> None:
         elif mat.type in ("radio-material", "absorber-radio-material"):
             _check_props(ctx, mat)
 
+    radio: dict[int, bool] = {}  # by material: most shapes share a handful
     for shape in ctx.shapes:
+        m = shape.material
+        if m is not None:
+            ok = radio.get(id(m))
+            if ok is None:
+                ok = radio[id(m)] = m.is_radio
+            if ok:
+                continue  # a radio material: nothing to report
         if shape.type == "merge" or shape.type in ("shapegroup",):
             continue
         if shape.material is None and shape.material_elem is None:

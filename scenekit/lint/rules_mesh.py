@@ -2,28 +2,26 @@
 
 Mesh headers are always read; mesh bodies (for NaN, non-triangle, degenerate and
 out-of-range checks, and the face planes of SK411) only with ``check_mesh_data`` (the
-default). Binary PLY bodies are read with numpy views; OBJ and ``.serialized`` go through
-:mod:`scenekit.scene.mesh_io`. The planes of all meshes read for one file are computed in
-one vectorised batch (:mod:`scenekit.lint.slabs`) and cached with the mesh's problems.
+default). Finding and reading the files is :mod:`scenekit.lint.meshfiles`. The planes of
+all meshes read for one file are computed in one vectorised batch
+(:mod:`scenekit.lint.slabs`) and cached with the mesh's problems.
 """
 
 from __future__ import annotations
 
-import functools
 import math
 import os
-import stat
-from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 from lxml import etree
 
-from scenekit.lint import slabs
+from scenekit.lint import meshfiles, slabs
 from scenekit.lint.context import Context, Material, Shape, find_prop
 from scenekit.lint.fixes import DEFAULT_THICKNESS_M, halve_thickness_fix
-from scenekit.scene import ply
+from scenekit.lint.meshfiles import MeshInfo, inside
+
+__all__ = ["check", "inside"]
 
 MESH_TYPES = ("ply", "obj", "serialized")
 PRIMITIVES = ("cube", "rectangle", "merge", "ellipsoidsmesh")
@@ -40,24 +38,14 @@ ANALYTIC = (
 )
 
 
-@dataclass
-class MeshInfo:
-    """What one mesh file gave: its problems, and (bodies read, mesh sound) its planes."""
-
-    problems: list[tuple[str, str]]
-    planes: slabs.Planes | None = None
-    pending: tuple[npt.NDArray[np.floating], npt.NDArray[np.int64]] | None = field(
-        default=None, repr=False
-    )  # vertices and triangles until the batch computes the planes
-
-
 def check(ctx: Context) -> None:
     """Run every SK4xx rule."""
     meshes: list[tuple[Shape, MeshInfo | None]] = []
+    run = meshfiles.Run(ctx)
     for shape in ctx.shapes:
         t = shape.type
         if t in MESH_TYPES:
-            meshes.append((shape, _check_mesh_shape(ctx, shape)))
+            meshes.append((shape, _check_mesh_shape(ctx, shape, run)))
         elif t in PRIMITIVES:
             meshes.append((shape, None))
             continue
@@ -76,15 +64,11 @@ def check(ctx: Context) -> None:
                 f'"{t}" is not a Mitsuba shape type (use ply, obj, serialized, cube or rectangle)',
                 attr="type",
             )
-    if _wants_planes(ctx):
+    if meshfiles.wants_planes(ctx):
         _check_crossed_twice(ctx, meshes)
 
 
 # -- SK411: walls crossed twice ---------------------------------------------------------
-
-
-def _wants_planes(ctx: Context) -> bool:
-    return ctx.settings.check_mesh_data and ctx.wants("SK411")
 
 
 class _Unreadable(Exception):
@@ -252,50 +236,7 @@ def _check_crossed_twice(ctx: Context, meshes: list[tuple[Shape, MeshInfo | None
         )
 
 
-@functools.lru_cache(maxsize=1024)
-def _realdir(folder: str) -> str:
-    """``realpath`` of a folder, once per folder (symlinked ``meshes/`` included)."""
-    return os.path.realpath(folder)
-
-
-def _really_inside(path: Path, root: Path) -> bool:
-    """Whether ``path`` stays inside ``root`` once symlinks are followed (the folder it is in
-    is resolved once per folder; the file itself only when it is a link)."""
-    real_root = _realdir(str(root))
-    target = (
-        os.path.realpath(path)
-        if os.path.islink(path)
-        else os.path.join(_realdir(os.path.dirname(path)), os.path.basename(path))
-    )
-    # both are absolute, normalised real paths: a prefix test is exact (and 5x commonpath)
-    return target == real_root or target.startswith(real_root.rstrip(os.sep) + os.sep)
-
-
-def inside(ctx: Context, path: Path, raw: str | None = None) -> bool:
-    """Whether ``path`` lies inside the lint root (default: the scene folder).
-
-    A relative ``raw`` path must stay inside lexically (no leading ``..`` after
-    normalisation) and once symlinks are followed (a linked mesh or ``meshes/`` pointing
-    outside is refused, as ``convert`` refuses it). Folders the user allowed
-    (``--allow-outside``, ``allow-outside`` in the config) count as inside.
-    """
-    for allowed in ctx.settings.allow_outside:
-        if _really_inside(path, allowed):
-            return True
-    if raw is not None and ctx.settings.root is None and not os.path.isabs(raw):
-        norm = os.path.normpath(raw.replace("\\", "/"))
-        if norm == ".." or norm.startswith("../"):
-            return False
-        return _really_inside(path, ctx.scene_dir)
-    root = (ctx.settings.root or ctx.scene_dir).resolve()
-    try:
-        path.resolve().relative_to(root)
-    except (ValueError, OSError):
-        return False
-    return True
-
-
-def _check_mesh_shape(ctx: Context, shape: Shape) -> MeshInfo | None:
+def _check_mesh_shape(ctx: Context, shape: Shape, run: meshfiles.Run) -> MeshInfo | None:
     fe = find_prop(shape.elem, "filename")
     label = shape.id or f"<shape type={shape.type}>"
     if fe is None:
@@ -306,9 +247,8 @@ def _check_mesh_shape(ctx: Context, shape: Shape) -> MeshInfo | None:
     raw = ctx.value(fe)
     if raw is None or ctx.unresolved(raw):
         return None
-    rel = Path(raw)
-    full = ctx.resolve(rel)
-    if rel.is_absolute() or not inside(ctx, full, raw):
+    target = meshfiles.locate(ctx, raw, run)
+    if not target.inside:
         ctx.report(
             "SK402",
             fe,
@@ -316,152 +256,13 @@ def _check_mesh_shape(ctx: Context, shape: Shape) -> MeshInfo | None:
             "scenekit convert --copy-external does it), or allow that folder with --allow-outside",
             attr="value",
         )
-        if not os.path.isfile(full):  # checked, never read: the file is not the scene's to open
+        if not os.path.isfile(target.path):  # checked, never read: not the scene's to open
             ctx.report("SK401", fe, f'mesh file "{raw}" not found', attr="value")
         return None
-    try:
-        st = os.stat(full)
-    except OSError:
-        st = None
-    if st is None or not stat.S_ISREG(st.st_mode):
+    if not target.regular:
         ctx.report("SK401", fe, f'mesh file "{raw}" not found', attr="value")
         return None
-    info = _mesh_info(ctx, full, shape.type, st)
+    info = meshfiles.mesh_info(ctx, target, shape.type, run)
     for code, msg in info.problems:
         ctx.report(code, fe, f'"{raw}": {msg}', attr="value")
     return info
-
-
-_cache: dict[tuple[str, float, int, bool, bool], MeshInfo] = {}
-
-
-def _mesh_info(ctx: Context, path: Path, shape_type: str, st: os.stat_result) -> MeshInfo:
-    deep = ctx.settings.check_mesh_data
-    planes = _wants_planes(ctx)
-    key = (str(path), st.st_mtime, st.st_size, deep, planes)
-    found = _cache.get(key)
-    if found is None:
-        found = _analyse(path, shape_type, deep, planes)
-        if len(_cache) > 100_000:
-            _cache.clear()
-        _cache[key] = found
-    return found
-
-
-def _analyse(path: Path, shape_type: str, deep: bool, planes: bool) -> MeshInfo:
-    if shape_type != "ply":
-        return _analyse_other(path, deep, planes)
-    try:
-        with path.open("rb") as fh:
-            data = fh.read() if deep else fh.read(ply.MAX_HEADER)
-    except OSError as exc:
-        return MeshInfo([("SK405", f"cannot read mesh: {exc.strerror}")])
-    try:
-        header = ply.read_header(data)
-    except ply.PlyError as exc:
-        return MeshInfo([("SK405", str(exc))])
-    vert, face = header.element("vertex"), header.element("face")
-    nv = vert.count if vert else 0
-    nf = face.count if face else 0
-    if nv == 0 or nf == 0:
-        return MeshInfo([("SK406", f"mesh is empty ({nv} vertices, {nf} faces)")])
-    if not deep:
-        return MeshInfo([])
-    try:
-        body = ply.read_body(data, header)
-    except ply.PlyError as exc:
-        return MeshInfo([("SK405", str(exc))])
-    return _body_info(body.vertices, body.triangles, body.face_sizes, planes)
-
-
-_UNSOUND = frozenset({"SK405", "SK406", "SK407", "SK408", "SK410"})
-"""A mesh with any of these has no planes: Sionna would not load it (or not as written)."""
-
-
-def _body_info(
-    vertices: npt.NDArray[np.floating],
-    tris: npt.NDArray[np.int64],
-    sizes: np.ndarray | None,
-    planes: bool,
-) -> MeshInfo:
-    problems = _body_problems(vertices, tris, sizes)
-    if not planes or any(code in _UNSOUND for code, _ in problems):
-        return MeshInfo(problems)
-    return MeshInfo(problems, pending=(vertices, tris))
-
-
-def _body_problems(
-    vertices: np.ndarray, tris: np.ndarray, sizes: np.ndarray | None
-) -> list[tuple[str, str]]:
-    out: list[tuple[str, str]] = []
-    if sizes is not None:
-        bad = np.flatnonzero(sizes != 3)
-        out.append(
-            (
-                "SK407",
-                f"{len(bad)} of {len(sizes)} faces are not triangles (face {int(bad[0])} has "
-                f"{int(sizes[bad[0]])} vertices); triangulate on export",
-            )
-        )
-    finite = np.isfinite(vertices).all(axis=1)
-    if not finite.all():
-        first = int(np.flatnonzero(~finite)[0])
-        out.append(
-            (
-                "SK408",
-                f"{int((~finite).sum())} vertices are NaN or infinite (first: vertex {first})",
-            )
-        )
-    if len(tris):
-        n = len(vertices)
-        oob = (tris < 0) | (tris >= n)
-        if oob.any():
-            rows = np.flatnonzero(oob.any(axis=1))
-            out.append(
-                (
-                    "SK410",
-                    f"{len(rows)} faces refer to vertices that do not exist (face {int(rows[0])}; "
-                    f"the mesh has {n} vertices)",
-                )
-            )
-            tris = tris[~oob.any(axis=1)]
-        if finite.all() and len(tris):
-            a = vertices[tris[:, 0]]
-            u = vertices[tris[:, 1]] - a
-            v = vertices[tris[:, 2]] - a
-            cx = u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1]
-            cy = u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2]
-            cz = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
-            zero = np.flatnonzero((cx == 0) & (cy == 0) & (cz == 0))
-            if len(zero):
-                out.append(
-                    (
-                        "SK409",
-                        f"{len(zero)} of {len(tris)} triangles have zero area (first: face "
-                        f"{int(zero[0])})",
-                    )
-                )
-    return out
-
-
-def _analyse_other(path: Path, deep: bool, planes: bool) -> MeshInfo:
-    from scenekit.errors import MeshError
-    from scenekit.scene.mesh_io import read_mesh
-
-    suffix = path.suffix.lower()
-    if suffix not in (".obj", ".serialized"):
-        return MeshInfo([("SK405", f"unsupported mesh suffix {suffix!r} for this shape type")])
-    if not deep:
-        return MeshInfo([])
-    try:
-        vertices, faces = read_mesh(path)
-    except MeshError as exc:
-        msg = exc.message
-        if "no vertices" in msg or "no triangles" in msg:
-            return MeshInfo([("SK406", msg)])
-        if "NaN" in msg:
-            return MeshInfo([("SK408", msg)])
-        if "out of range" in msg:
-            return MeshInfo([("SK410", msg)])
-        return MeshInfo([("SK405", msg)])
-    return _body_info(vertices.astype(np.float64), faces, None, planes)

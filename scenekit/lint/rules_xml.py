@@ -8,12 +8,30 @@ from lxml import etree
 
 from scenekit.lint.context import PARAM_RE, Context, Material
 from scenekit.scene.mitsuba_xml import MITSUBA_ATTRIBUTES as ATTRIBUTES
+from scenekit.scene.mitsuba_xml import object_name
 
 _VERSION = re.compile(r"^\s*\d+\.\d+\.\d+\s*$")
 
 
 def check(ctx: Context) -> None:
     """Run every SK0xx rule that works on a parsed scene."""
+    _check_version(ctx)
+    _check_duplicate_ids(ctx)
+    if (ctx.wants("SK010") or ctx.wants("SK011")) and not all(d.known_markup for d in ctx.docs):
+        namespaces = any(b"xmlns" in d.data for d in ctx.docs)
+        for elem in ctx.elements:
+            allowed = ATTRIBUTES.get(elem.tag)
+            if allowed is None or namespaces or not allowed.issuperset(elem.keys()):
+                _check_element(ctx, elem)
+    if any(d.may_have_params for d in ctx.docs):
+        for elem in ctx.elements:
+            _check_params(ctx, elem)
+    _check_refs(ctx)
+    _check_name_collisions(ctx)
+
+
+def _check_version(ctx: Context) -> None:
+    """SK004: ``<scene version="MAJOR.MINOR.PATCH">``."""
     root = ctx.root
     version = root.get("version")
     if version is None:
@@ -26,6 +44,9 @@ def check(ctx: Context) -> None:
             attr="version",
         )
 
+
+def _check_duplicate_ids(ctx: Context) -> None:
+    """SK005: an id given to two elements (each later one is reported)."""
     for eid, elems in ctx.ids.items():
         if len(elems) > 1:
             first = ctx.where(elems[0])
@@ -37,45 +58,45 @@ def check(ctx: Context) -> None:
                     attr="id",
                 )
 
-    known_bsdfs: list[str] | None = None  # for did-you-mean; built once, not per bad <ref>
-    check_attrs = ctx.wants("SK010") or ctx.wants("SK011")
-    namespaces = any(b"xmlns" in d.data for d in ctx.docs)
-    for elem in ctx.elements:
-        if check_attrs:
-            allowed = ATTRIBUTES.get(elem.tag)
-            if allowed is None or namespaces or not allowed.issuperset(elem.keys()):
-                _check_element(ctx, elem)
-        attrib = elem.attrib
-        if not attrib:
-            continue
-        for key, raw in attrib.items():
-            if "$" in raw:
-                for m in PARAM_RE.finditer(raw):
-                    if m.group(1) not in ctx.defaults:
-                        ctx.report(
-                            "SK007",
-                            elem,
-                            f'${m.group(1)} is not defined; add <default name="{m.group(1)}" '
-                            'value="..."/> under <scene>',
-                            attr=str(key),
-                        )
-        if elem.tag == "ref":
-            rid = ctx.value(elem, "id")
-            if rid is None:
-                ctx.report("SK006", elem, "<ref> has no id attribute")
-            elif rid not in ctx.ids and not ctx.unresolved(rid) and not ctx.has_includes:
-                if known_bsdfs is None:
-                    known_bsdfs = sorted(i for i, e in ctx.ids.items() if e[0].tag == "bsdf")
-                hint = _closest(rid, known_bsdfs)
-                ctx.report(
-                    "SK006",
-                    elem,
-                    f'<ref id="{rid}"> points to no element'
-                    + (f'; did you mean "{hint}"?' if hint else ""),
-                    attr="id",
-                )
 
-    _check_name_collisions(ctx)
+def _check_params(ctx: Context, elem: etree._Element) -> None:
+    """SK007: ``$name`` in an attribute with no ``<default name="name">``."""
+    for key, raw in elem.attrib.items():
+        if "$" in raw:
+            for m in PARAM_RE.finditer(raw):
+                if m.group(1) not in ctx.defaults:
+                    ctx.report(
+                        "SK007",
+                        elem,
+                        f'${m.group(1)} is not defined; add <default name="{m.group(1)}" '
+                        'value="..."/> under <scene>',
+                        attr=str(key),
+                    )
+
+
+def _check_refs(ctx: Context) -> None:
+    """SK006: a ``<ref>`` without an id, or whose id names no element (with a did-you-mean)."""
+    known_bsdfs: list[str] | None = None  # for did-you-mean; built once, not per bad <ref>
+    ids, plain = ctx.ids, ctx.plain
+    todo = ctx.refs
+    if plain and ctx.referenced <= ids.keys():
+        todo = ctx.bare_refs  # every id as written names an element: only these can fire
+    for elem in todo:
+        rid = elem.get("id") if plain else ctx.value(elem, "id")
+        if rid is None:
+            if elem.attrib:  # a bare <ref/> has never been reported (kept as it was)
+                ctx.report("SK006", elem, "<ref> has no id attribute")
+        elif rid not in ids and not ctx.unresolved(rid) and not ctx.has_includes:
+            if known_bsdfs is None:
+                known_bsdfs = sorted(i for i, e in ids.items() if e[0].tag == "bsdf")
+            hint = _closest(rid, known_bsdfs)
+            ctx.report(
+                "SK006",
+                elem,
+                f'<ref id="{rid}"> points to no element'
+                + (f'; did you mean "{hint}"?' if hint else ""),
+                attr="id",
+            )
 
 
 def _check_element(ctx: Context, elem: etree._Element) -> None:
@@ -126,7 +147,7 @@ def _check_name_collisions(ctx: Context) -> None:
     used: dict[str, Material] = {}
     for shape in ctx.shapes:
         m = shape.material
-        if m is not None and m.id is not None and m.name is not None:
+        if m is not None and m.id is not None:  # (a material with an id has a name)
             used.setdefault(m.id, m)
     seen: dict[str, str] = {}
     for m in used.values():
@@ -141,10 +162,15 @@ def _check_name_collisions(ctx: Context) -> None:
             )
         else:
             seen[m.name] = f'material "{m.id}"'
+    ids = ctx.ids
+    names = [object_name(s.id) for s in ctx.shapes if s.id is not None]
+    if len(set(names)) == len(names) and seen.keys().isdisjoint(names):
+        return  # every name differs from the others and from the materials'
     for shape in ctx.shapes:
-        name = shape.object_name
-        if name is None or len(ctx.ids.get(shape.id or "", ())) > 1:
+        sid = shape.id
+        if sid is None or len(ids.get(sid, ())) > 1:
             continue  # duplicate ids are SK005
+        name = object_name(sid)
         other = seen.get(name)
         if other is not None:
             ctx.report(
@@ -155,4 +181,4 @@ def _check_name_collisions(ctx: Context) -> None:
                 attr="id",
             )
         else:
-            seen[name] = f'object "{shape.id}"'
+            seen[name] = f'object "{sid}"'

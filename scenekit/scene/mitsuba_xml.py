@@ -10,6 +10,8 @@ naming the file and line.
 
 from __future__ import annotations
 
+import functools
+import io
 import math
 import os
 import re
@@ -81,6 +83,28 @@ MITSUBA_ATTRIBUTES: dict[str, frozenset[str]] = {
     "alias": frozenset({"id", "as"}),
 }
 """Every element Mitsuba 3 knows, and the attributes it accepts there (others: refused)."""
+
+
+@functools.cache
+def _markup_dtd() -> etree.DTD:
+    """A DTD declaring exactly :data:`MITSUBA_ATTRIBUTES` (any content, optional attributes)."""
+    decls = [
+        f"<!ELEMENT {tag} ANY><!ATTLIST {tag} "
+        + " ".join(f"{name} CDATA #IMPLIED" for name in sorted(allowed))
+        + ">"
+        for tag, allowed in MITSUBA_ATTRIBUTES.items()
+    ]
+    return etree.DTD(io.StringIO("".join(decls)))
+
+
+def known_markup(root: etree._Element) -> bool:
+    """Whether every element under ``root`` (itself included) is one Mitsuba knows and has
+    only attributes it accepts there (:data:`MITSUBA_ATTRIBUTES`), checked in one C pass.
+
+    A namespaced tag or attribute (``xml:id`` too) counts as unknown. False means: look
+    element by element.
+    """
+    return bool(_markup_dtd().validate(root))
 
 
 @dataclass

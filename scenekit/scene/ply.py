@@ -9,6 +9,8 @@ than the file.
 
 from __future__ import annotations
 
+import os
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -44,13 +46,17 @@ class PlyError(Exception):
     """The file is not a PLY we can read (message says why)."""
 
 
+Prop = tuple[str, str | tuple[str, str, str]]
+"""A property: (name, type) or (name, ("list", count type, item type))."""
+
+
 @dataclass
 class Element:
     """One ``element`` line and its properties: (name, type) or (name, ("list", count, item))."""
 
     name: str
     count: int
-    props: list[tuple[str, str | tuple[str, str, str]]] = field(default_factory=list)
+    props: list[Prop] = field(default_factory=list)
 
 
 @dataclass
@@ -75,18 +81,152 @@ class MeshData:
     face_sizes: npt.NDArray[np.int64] | None
 
 
+HEAD_CHUNK = 4096
+"""What :func:`read_head` reads first: every usual header fits."""
+
+
+def read_head(path: str) -> bytes:
+    """The start of a file, for :func:`read_header` alone: what ``read(MAX_HEADER)`` gives,
+    or just the first ``HEAD_CHUNK`` bytes when ``end_header`` is in them (one small read;
+    :attr:`Header.size` may then stop short, so the body needs the whole file)."""
+    fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC)
+    try:
+        data = os.read(fd, HEAD_CHUNK)
+        while data and len(data) < MAX_HEADER and b"end_header" not in data:
+            more = os.read(fd, MAX_HEADER - len(data))
+            if not more:
+                break
+            data += more
+        return data
+    finally:
+        os.close(fd)
+
+
 def read_header(data: bytes) -> Header:
     """Parse the header at the start of ``data``."""
+    head, size = _head(data)
+    key = _layout_key(head)
+    if key is None:
+        return _parse_header(head, size)
+    layout = _layout(key[0])
+    return Header(
+        layout.format,
+        [
+            Element(name, int(n), list(props))
+            for (name, props), n in zip(layout.elements, key[1], strict=True)
+        ],
+        size,
+    )
+
+
+def element_counts(data: bytes) -> tuple[int, int]:
+    """``(vertices, faces)`` as :func:`read_header` gives them (0 for a missing element;
+    the same :class:`PlyError` for a bad header), without building the header."""
+    head, size = _head(data)
+    key = _layout_key(head)
+    if key is None:
+        header = _parse_header(head, size)
+        vert, face = header.element("vertex"), header.element("face")
+        return (vert.count if vert else 0), (face.count if face else 0)
+    layout = _layout(key[0])
+    counts = key[1]
+    return (
+        int(counts[layout.vertex]) if layout.vertex is not None else 0,
+        int(counts[layout.face]) if layout.face is not None else 0,
+    )
+
+
+def _head(data: bytes) -> tuple[bytes, int]:
+    """The header's bytes before ``end_header``, and the header's size."""
     if not data.startswith(b"ply"):
         raise PlyError("not a PLY file (no 'ply' magic)")
     end = data.find(b"end_header", 0, MAX_HEADER)
     if end < 0:
         raise PlyError("PLY header has no end_header")
     nl = data.find(b"\n", end)
-    size = nl + 1 if nl >= 0 else len(data)
+    return data[:end], (nl + 1 if nl >= 0 else len(data))
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """A header parsed with its element counts zeroed; ``vertex``/``face``: the first
+    element of that name, as an index (None: there is none)."""
+
+    format: str
+    elements: list[tuple[str, list[Prop]]]
+    vertex: int | None
+    face: int | None
+
+
+_PLAIN_BYTES = bytes(range(0x20, 0x7F)) + b"\n"
+_layouts: dict[bytes, _Layout | str] = {}
+"""Layouts (or the error their header raises) by zeroed header text."""
+
+
+_VERTEX_FACE = re.compile(
+    rb"((?:[ -~]*\n)*?element vertex )(\d{1,18})(\n(?:property [ -~]*\n)*element face )"
+    rb"(\d{1,18})(\n(?:property [ -~]*\n)*)"
+)
+"""The usual header, in one match: a vertex element, then a face element."""
+
+
+def _layout_key(head: bytes) -> tuple[bytes, list[bytes]] | None:
+    """The header with its element counts zeroed, and the counts, for a header of
+    printable ASCII lines whose every ``element`` line is ``element NAME COUNT``: meshes of
+    one exporter share the zeroed text, so it is parsed once. None for any other header."""
+    usual = _VERTEX_FACE.fullmatch(head)
+    if usual is not None and head.count(b"\nelement") == 2:
+        before, vertices, between, faces, after = usual.groups()
+        return before + b"0" + between + b"0" + after, [vertices, faces]
+    if head.translate(None, _PLAIN_BYTES):
+        return None  # a tab, CR or other byte: lines may split differently
+    pieces = head.split(b"\nelement ")
+    if len(pieces) - 1 != head.count(b"\nelement"):
+        return None
+    counts: list[bytes] = []
+    for i in range(1, len(pieces)):
+        line, nl, rest = pieces[i].partition(b"\n")
+        name, _, count = line.partition(b" ")
+        if not name or b" " in count or not count.isdigit() or len(count) > 18:
+            return None
+        counts.append(count)
+        pieces[i] = name + b" 0" + nl + rest
+    return b"\nelement ".join(pieces), counts
+
+
+def clear_cache() -> None:
+    """Forget the header layouts seen so far."""
+    _layouts.clear()
+
+
+def _layout(key: bytes) -> _Layout:
+    """The layout of a zeroed header text (parsed once; its :class:`PlyError` raised)."""
+    found = _layouts.get(key)
+    if found is None:
+        try:
+            parsed = _parse_header(key, 0)
+            names = [el.name for el in parsed.elements]
+            found = _Layout(
+                parsed.format,
+                [(el.name, el.props) for el in parsed.elements],
+                names.index("vertex") if "vertex" in names else None,
+                names.index("face") if "face" in names else None,
+            )
+        except PlyError as exc:
+            found = str(exc)
+        if len(_layouts) > 1024:
+            _layouts.clear()
+        _layouts[key] = found
+    if isinstance(found, str):
+        raise PlyError(found)
+    return found
+
+
+def _parse_header(head: bytes, size: int) -> Header:
+    """Parse the header lines (``head``: the bytes before ``end_header``)."""
     fmt = ""
     elements: list[Element] = []
-    for raw in data[:end].decode("ascii", "replace").splitlines()[1:]:
+    for raw in head.decode("ascii", "replace").splitlines()[1:]:
         parts = raw.split()
         if not parts or parts[0] in ("comment", "obj_info"):
             continue

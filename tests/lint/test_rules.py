@@ -46,8 +46,8 @@ def test_every_fail_fixture_shows_its_rule() -> None:
 def test_naming_verdicts_shared_across_digit_runs_only_when_patterns_are_digit_blind(
     tmp_path: Path,
 ) -> None:
-    """SK301 memoises a verdict per name with digit runs collapsed, unless a pattern can
-    see digits: then ``slot_1`` and ``slot_12`` must still be judged apart."""
+    """Names that differ only in a digit run are judged apart when a pattern can see
+    digits: no prefilter or shortcut of SK301 may merge ``slot_1`` and ``slot_12``."""
     from scenekit.lint.runconfig import CliOverrides
 
     from .helpers import stage
