@@ -5,7 +5,7 @@
    gzip, manifest with sha256; images off) and once as the script a user would write
    (load, arrays, devices, PathSolver, ``cir``/``cfr``/``taps``, RadioMapSolver, ``np.savez``).
    Median of ``--repeat`` (5) alternating runs in this process, after one warm-up each, so
-   JIT compilation is excluded from both. Target: ratio <= 1.10.
+   JIT compilation is excluded from both. Target: ratio <= 1.05.
 2. **Throughput**: CIRs per second for 10, 100 and 1,000 receivers (batched: one solver
    call per shard; the auto shard size keeps the deterministic solver within the 2 GiB
    memory budget), and the cost per receiver, for deterministic (the default, needed for
@@ -203,7 +203,7 @@ def main() -> None:
         ovh = overhead(scene_dir, work, repeat)
         print(
             f"overhead (100 rx + 2 m radio map, median of {repeat}): scenekit {ovh['scenekit_s']:.3f} s, "
-            f"hand-written Sionna {ovh['hand_s']:.3f} s, ratio {ovh['ratio']:.3f} (target <= 1.10)"
+            f"hand-written Sionna {ovh['hand_s']:.3f} s, ratio {ovh['ratio']:.3f} (target <= 1.05)"
         )
         sizes = [10, 100] if args.quick else [10, 100, 1000]
         for det in (True, False):

@@ -10,6 +10,7 @@ load only when a function needs them::
     scenekit.assign("scenes/site", "scenes/site", frequency_hz=28e9, force=True)
     results = scenekit.lint_scenes("scenes/site", frequency_hz=28e9)
     result = scenekit.simulate("scenes/office", "sim.toml", "runs/office")
+    sweep = scenekit.sweep("sweep.toml", "runs/sweep", executor="local", jobs=2)
     data = scenekit.dataset.open("runs/office")
 
 ``scenekit.lint`` and ``scenekit.convert`` are the packages behind those two commands, hence
@@ -27,9 +28,10 @@ if TYPE_CHECKING:
     from scenekit.api import assign as assign
     from scenekit.api import lint_scenes as lint_scenes
     from scenekit.convert import convert_xml as convert_scene
-    from scenekit.pipeline import run as run
+    from scenekit.pipeline.run import run as run  # the module: mypy confuses it with .run
     from scenekit.rt.simulate import simulate as simulate
     from scenekit.scan.reconstruct import reconstruct as reconstruct
+    from scenekit.sweep import sweep as sweep
 
 __all__ = [
     "__version__",
@@ -40,6 +42,7 @@ __all__ = [
     "reconstruct",
     "run",
     "simulate",
+    "sweep",
 ]
 
 _LAZY = {
@@ -54,6 +57,12 @@ _LAZY = {
 
 def __getattr__(name: str) -> Any:
     """The use-case functions, imported on first use (``import scenekit`` stays light)."""
+    if name == "sweep":  # the package is callable: scenekit.sweep(...) and scenekit.sweep.spec
+        import importlib
+
+        package = importlib.import_module("scenekit.sweep")
+        globals()[name] = package
+        return package
     if name in _LAZY:
         import importlib
 

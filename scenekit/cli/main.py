@@ -49,9 +49,20 @@ def _root(
 
 
 def _register_all() -> None:
-    from scenekit.cli import convert, doctor, export, lint, materials, osm, run, scan, simulate
+    from scenekit.cli import (
+        convert,
+        doctor,
+        export,
+        lint,
+        materials,
+        osm,
+        run,
+        scan,
+        simulate,
+        sweep,
+    )
 
-    for module in (run, scan, convert, materials, lint, simulate, export, osm, doctor):
+    for module in (run, scan, convert, materials, lint, simulate, sweep, export, osm, doctor):
         module.register(app)
 
 

@@ -7,7 +7,6 @@ without the ray tracer.
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 import json
 import math
@@ -22,13 +21,11 @@ from pydantic import (
     Discriminator,
     Field,
     Tag,
-    ValidationError,
     model_validator,
 )
 
-from scenekit.errors import ConfigError
 from scenekit.sensors.config import ObstaclesConfig, SensorsConfig
-from scenekit.tomlfile import key_path, load_config_mapping
+from scenekit.tomlfile import load_model, validate_model
 
 __all__ = [
     "AntennaArrayConfig",
@@ -326,8 +323,12 @@ class OutputConfig(_Model):
     receivers_per_shard: int | None = Field(
         None, ge=1, le=100_000, description="receivers per shard and solver call; None: auto"
     )
-    memory_budget_gib: float = Field(
-        2.0, ge=0.05, le=1024, description="[GiB] solver memory that sets the auto shard size"
+    memory_budget_gib: float | None = Field(
+        None,
+        ge=0.05,
+        le=1024,
+        description="[GiB] memory one shard may use (sets the auto shard size); "
+        "None: a quarter of the machine's memory, 0.5-3 GiB (scenekit.rt.shards)",
     )
     compression_level: int = Field(4, ge=0, le=9)
     store_vertices: bool = True
@@ -387,25 +388,6 @@ class SimulationConfig(_Model):
             self.sensors.check_sets(self.receivers)
         return self
 
-    def shard_size(self) -> int:
-        """Receivers per shard (= per PathSolver call).
-
-        Auto: Sionna's deterministic solver keeps about 40 bytes per (depth, sample, tx, rx),
-        so the shard is as large as fits in ``memory_budget_gib`` (1 to 1024 receivers); the
-        non-deterministic solver needs little memory and gets 256.
-        """
-        if self.output.receivers_per_shard is not None:
-            return self.output.receivers_per_shard
-        if not self.solver.deterministic:
-            return 256
-        per_rx = (
-            40.0
-            * max(self.solver.max_depth, 1)
-            * self.solver.samples_per_src
-            * len(self.transmitters)
-        )
-        return int(min(1024, max(1, self.output.memory_budget_gib * 2**30 // per_rx)))
-
     def to_json(self) -> str:
         """The resolved config as canonical JSON (sorted keys).
 
@@ -432,73 +414,16 @@ class SimulationConfig(_Model):
 # Loading
 
 
-def _known_keys(model: type[BaseModel], loc: tuple[int | str, ...]) -> list[str]:
-    """Field names valid at ``loc`` (best effort, for did-you-mean hints)."""
-    current: Any = model
-    for part in loc[:-1]:
-        if isinstance(part, int):
-            continue
-        fields = getattr(current, "model_fields", None)
-        if fields is None:
-            return []
-        if part not in fields:
-            # a union member's tag (e.g. "trajectory"): look it up among the union's models
-            return []
-        ann = fields[part].annotation
-        current = _inner_model(ann)
-        if current is None:
-            return []
-    fields = getattr(current, "model_fields", None)
-    return list(fields) if fields else []
-
-
-def _inner_model(ann: Any) -> Any:
-    """The pydantic model inside ``ann`` (list[Model], Model | None), if exactly one."""
-    if isinstance(ann, type) and issubclass(ann, BaseModel):
-        return ann
-    for arg in getattr(ann, "__args__", ()) or ():
-        found = _inner_model(arg)
-        if found is not None:
-            return found
-    return None
-
-
-def _format_error(exc: ValidationError, source: str) -> ConfigError:
-    err = exc.errors()[0]
-    loc = tuple(err.get("loc", ()))
-    where = key_path(p for p in loc if not (isinstance(p, str) and p in _TAGS)) or "(root)"
-    hint = None
-    if err["type"] == "extra_forbidden":
-        key = str(loc[-1]) if loc else ""
-        close = difflib.get_close_matches(key, _known_keys(SimulationConfig, loc), n=1)
-        msg = f"{where}: unknown key"
-        hint = f"did you mean {close[0]}?" if close else "see docs/simulate.md for the keys"
-    else:
-        msg = f"{where}: {err['msg']}"
-        if "input" in err and not isinstance(err["input"], dict | list):
-            msg += f" (got {err['input']!r})"
-    more = len(exc.errors()) - 1
-    if more:
-        msg += f" (+{more} more)"
-    return ConfigError(msg, path=source, hint=hint)
-
-
-_TAGS = {"points", "grid", "trajectory", "planar", "mesh"}
-
-
-def parse_config(data: dict[str, Any], source: str = "<config>") -> SimulationConfig:
-    """Validate a config mapping; raises :class:`ConfigError` with one line."""
-    try:
-        return SimulationConfig.model_validate(data)
-    except ValidationError as exc:
-        raise _format_error(exc, source) from None
+def parse_config(data: dict[str, Any], source: Path | str = "<config>") -> SimulationConfig:
+    """Validate a config mapping; raises :class:`ConfigError` with one line naming ``source``."""
+    return validate_model(data, SimulationConfig, path=source)
 
 
 def load_config(path: Path) -> SimulationConfig:
-    """Read a ``.toml``, ``.yaml`` / ``.yml`` or ``.json`` config file."""
+    """Read a ``.toml``, ``.yaml`` / ``.yml`` or ``.json`` config file (``beams.file``
+    relative to it)."""
     path = Path(path)
-    data = load_config_mapping(path)
-    cfg = parse_config(data, str(path))
+    cfg = load_model(path, SimulationConfig, what="simulation config")
     if cfg.beams.file is not None and not cfg.beams.file.is_absolute():
         cfg = cfg.model_copy(
             update={"beams": cfg.beams.model_copy(update={"file": path.parent / cfg.beams.file})}

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime as dt
+import functools
 import json
 import shutil
 import subprocess
@@ -28,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from scenekit._version import __version__
 from scenekit.atomic import write_text_atomic
@@ -38,6 +40,7 @@ from scenekit.dataset.stats import Codebook, dft_codebook, file_codebook, grid_c
 from scenekit.errors import ConfigError, OutputExistsError
 from scenekit.materials.itu import load_itu_table
 from scenekit.rt.config import SimulationConfig, load_config, parse_config
+from scenekit.rt.shards import shard_memory_bytes, shard_size
 from scenekit.rt.sim_compute import (
     RadioMapResult,
     Receivers,
@@ -54,7 +57,16 @@ from scenekit.rt.sim_scene import (
 )
 from scenekit.sensors.config import obstacles_of, sensors_of
 
-__all__ = ["RUN_JSON", "SimulationResult", "simulate"]
+__all__ = [
+    "RUN_JSON",
+    "LoadedRun",
+    "RunPlan",
+    "SimulationResult",
+    "open_run",
+    "plan_run",
+    "run_complete",
+    "simulate",
+]
 
 RUN_JSON = "run.json"
 
@@ -78,18 +90,20 @@ class SimulationResult:
     seconds: float
 
 
-def _run_identity(cfg: SimulationConfig, src: SceneSource, n_rx: int) -> dict[str, Any]:
+def _run_identity(
+    cfg: SimulationConfig, src: SceneSource, n_rx: int, per_shard: int
+) -> dict[str, Any]:
     """What a resumed run must share with the run it continues: the shards' inputs, and the
     ray tracer that computed them (a resume on another version or variant would mix shards)."""
-    from scenekit.rt.backend import configure, versions
+    from scenekit.rt.backend import configure
 
-    v = versions()
+    v = _versions()
     return {
         "schema_version": SCHEMA_VERSION,
         "config_sha256": cfg.sha256(),
         "scene_sha256": src.sha256,
         "n_receivers": n_rx,
-        "receivers_per_shard": cfg.shard_size(),
+        "receivers_per_shard": per_shard,
         "scenekit_version": __version__,
         "sionna_rt_version": v["sionna-rt"],
         "mitsuba_version": v["mitsuba"],
@@ -129,7 +143,12 @@ def _prepare_run_dir(out: Path, ident: dict[str, Any], resume: bool, overwrite: 
     # The manifest is the commit record: drop it before touching any shard.
     with contextlib.suppress(FileNotFoundError):
         (out / MANIFEST).unlink()
-    # Temp files of a killed run are garbage (finished files were renamed into place).
+    _remove_junk(out)
+    write_text_atomic(run_json, json.dumps(ident, indent=2, sort_keys=True) + "\n")
+
+
+def _remove_junk(out: Path) -> None:
+    """Temp files of a killed run are garbage (finished files were renamed into place)."""
     for folder in (out, out / SHARD_DIR, out / IMAGES_DIR):
         for junk in folder.glob(".*.tmp*") if folder.is_dir() else ():
             with contextlib.suppress(FileNotFoundError):
@@ -137,7 +156,6 @@ def _prepare_run_dir(out: Path, ident: dict[str, Any], resume: bool, overwrite: 
         for junk in folder.glob(".*.mp4") if folder.is_dir() else ():  # videos and renders
             with contextlib.suppress(FileNotFoundError):
                 junk.unlink()
-    write_text_atomic(run_json, json.dumps(ident, indent=2, sort_keys=True) + "\n")
 
 
 def _shard_ok(path: Path, attrs: dict[str, Any]) -> bool:
@@ -174,7 +192,17 @@ def _codebook(scene: Any, cfg: SimulationConfig) -> Codebook | None:
         raise ConfigError(f"beams.file: {exc}", path=b.file) from None
 
 
+@functools.cache
+def _versions() -> dict[str, str]:
+    """Versions of the loaded ray tracer (they cannot change in a process), read once."""
+    from scenekit.rt.backend import versions
+
+    return versions()
+
+
+@functools.cache
 def _git_commit() -> str:
+    """The commit of this checkout (the code this process loaded), asked once per process."""
     try:
         out = subprocess.run(
             ["git", "rev-parse", "HEAD"],
@@ -190,10 +218,10 @@ def _git_commit() -> str:
 
 
 def _provenance(cfg: SimulationConfig, src: SceneSource) -> dict[str, Any]:
-    from scenekit.rt.backend import configure, versions
+    from scenekit.rt.backend import configure
 
     info = configure()
-    v = versions()
+    v = _versions()
     from scenekit.materials.itu import TABLE_FILENAME
     from scenekit.resources import material_tables_dir
 
@@ -220,14 +248,19 @@ def _provenance(cfg: SimulationConfig, src: SceneSource) -> dict[str, Any]:
 
 
 def _check_devices(scene: Any, cfg: SimulationConfig, rx: Receivers) -> None:
-    tx = np.array([t.position_m for t in cfg.transmitters], dtype=np.float64)
-    for i, name in devices_inside(scene, tx):
+    """ConfigError for the first transmitter, else the receivers, inside closed geometry
+    (one ray-casting pass for all devices)."""
+    tx = np.array([t.position_m for t in cfg.transmitters], dtype=np.float64).reshape(-1, 3)
+    found = devices_inside(scene, np.concatenate([tx, rx.positions.reshape(-1, 3)]))
+    tx_hits = [(i, name) for i, name in found if i < len(tx)]
+    if tx_hits:
+        i, name = tx_hits[0]
         raise ConfigError(
             f'transmitter "{cfg.transmitters[i].name}" at {tuple(cfg.transmitters[i].position_m)} m '
             f'is inside object "{name}"',
             hint="move it outside the geometry",
         )
-    inside = devices_inside(scene, rx.positions)
+    inside = [(i - len(tx), name) for i, name in found if i >= len(tx)]
     if inside:
         first, name = inside[0]
         p = tuple(round(float(x), 3) for x in rx.positions[first])
@@ -396,32 +429,72 @@ def _manifest_rows(out: Path, n_shards: int, cfg: SimulationConfig) -> list[dict
     return rows
 
 
-def simulate(
+@dataclass(frozen=True)
+class RunPlan:
+    """What a run computes, known before Sionna loads: the resolved config and scene, the
+    receivers and their split into shards of ``per_shard`` receivers."""
+
+    cfg: SimulationConfig
+    src: SceneSource
+    rx: Receivers
+    per_shard: int
+
+    @property
+    def n_shards(self) -> int:
+        """Number of shards (0 without receivers)."""
+        return (len(self.rx) + self.per_shard - 1) // self.per_shard
+
+    def shard_index(self, k: int) -> npt.NDArray[np.int64]:
+        """Global receiver indices of shard ``k``."""
+        return np.arange(
+            k * self.per_shard, min((k + 1) * self.per_shard, len(self.rx)), dtype=np.int64
+        )
+
+    def shard_attrs(self, k: int) -> dict[str, Any]:
+        """Root attributes that identify shard ``k`` of this run (checked on resume)."""
+        index = self.shard_index(k)
+        return {
+            "config_sha256": self.cfg.sha256(),
+            "scene_sha256": self.src.sha256,
+            "shard_index": k,
+            "rx_start": int(index[0]),
+            "rx_stop": int(index[-1]) + 1,
+        }
+
+    def mesh_bytes(self) -> int:
+        """Size of the scene's files [B] (the scene term of the memory model)."""
+        return sum(f.stat().st_size for f in self.src.files if f.is_file())
+
+    def shard_memory_bytes(self, k: int) -> int:
+        """Peak memory [B] of computing shard ``k`` (:mod:`scenekit.rt.shards` model)."""
+        return shard_memory_bytes(self.cfg, len(self.shard_index(k)), self.mesh_bytes())
+
+    def identity(self) -> dict[str, Any]:
+        """``run.json``: what a resumed run must share with the run it continues."""
+        return _run_identity(self.cfg, self.src, len(self.rx), self.per_shard)
+
+
+def _as_config(config: SimulationConfig | Mapping[str, Any] | Path | str) -> SimulationConfig:
+    if isinstance(config, SimulationConfig):
+        return config
+    if isinstance(config, Mapping):
+        return parse_config(dict(config))
+    return load_config(Path(config))
+
+
+def plan_run(
     scene: Path | str,
     config: SimulationConfig | Mapping[str, Any] | Path | str,
-    out: Path | str,
     *,
-    resume: bool = False,
-    overwrite: bool = False,
-    progress: Progress | None = None,
-    images: bool | None = None,
-) -> SimulationResult:
-    """Simulate ``scene`` (a scene dir or Mitsuba XML) with ``config`` into ``out``.
+    source: SceneSource | None = None,
+) -> RunPlan:
+    """Resolve and check ``scene`` and ``config`` without Sionna; split the receivers.
 
-    ``config`` is a :class:`SimulationConfig`, a mapping with the same keys as the TOML file,
-    or the path of a ``.toml``/``.yaml``/``.json`` file.
-    Raises :class:`ScenekitError` subclasses for bad configs, scenes or outputs before any
-    Sionna call where possible. ``progress(stage, done, total)`` reports shard progress.
+    ``source`` is an already resolved ``scene`` (to hash a scene once for many runs).
+    Raises :class:`ScenekitError` subclasses for bad configs and scenes.
     """
-    t0 = time.perf_counter()
-    if isinstance(config, SimulationConfig):
-        cfg = config
-    elif isinstance(config, Mapping):
-        cfg = parse_config(dict(config))
-    else:
-        cfg = load_config(Path(config))
-    out = Path(out)
-    src = resolve_scene(Path(scene))
+    cfg = _as_config(config)
+    src = source if source is not None else resolve_scene(Path(scene))
     check_scene_materials(src.model, load_itu_table(), cfg.frequency_hz)
     rx = Receivers.from_config(cfg)
     object_names = [o.name for o in src.model.objects]
@@ -439,120 +512,205 @@ def simulate(
             )
     if cfg.receivers and len(rx) == 0:
         raise ConfigError("the receiver sets hold no points")
-
-    scene_rt = load_sionna_scene(src, cfg)
-    # --- sensors/obstacles hook (docs/sensors.md): a no-op without [obstacles] ---
-    obstacles = None
     obstacles_cfg = obstacles_of(cfg)
-    if obstacles_cfg is not None:
-        from scenekit.rt.obstacles import Obstacles
+    if obstacles_cfg is not None and obstacles_cfg.dynamic:  # sensors/obstacles hook
+        per = 1  # one time per shard
+    else:
+        mesh_bytes = sum(f.stat().st_size for f in src.files if f.is_file())
+        per = shard_size(cfg, mesh_bytes=mesh_bytes)
+    return RunPlan(cfg, src, rx, per)
 
-        obstacles = Obstacles(scene_rt, cfg, obstacles_cfg)
-    # --- end hook ---
-    _check_devices(scene_rt, cfg, rx)
-    ident = _run_identity(cfg, src, len(rx))
-    _prepare_run_dir(out, ident, resume, overwrite)
 
-    from scenekit.rt.backend import import_sionna_rt
+def open_run(plan: RunPlan, out: Path | str, *, resume: bool, overwrite: bool) -> list[int]:
+    """Prepare ``out`` for ``plan`` (``run.json`` first, no manifest, no temp files).
 
-    rt = import_sionna_rt()
-    names = object_table(scene_rt)
-    codebook = _codebook(scene_rt, cfg) if len(rx) else None
-    per = cfg.shard_size()
-    if obstacles is not None and obstacles.moving:  # sensors/obstacles hook: one time per shard
-        per = 1
-    n_shards = (len(rx) + per - 1) // per
-    computed = reused = 0
-    if n_shards:
-        solver = rt.PathSolver(deterministic=bool(cfg.solver.deterministic))
-        base_attrs = {"config_sha256": cfg.sha256(), "scene_sha256": src.sha256}
-        for k in range(n_shards):
-            index = np.arange(k * per, min((k + 1) * per, len(rx)), dtype=np.int64)
-            attrs = {
-                **base_attrs,
-                "shard_index": k,
-                "rx_start": int(index[0]),
-                "rx_stop": int(index[-1]) + 1,
-            }
-            path = out / shard_name(k)
-            if resume and _shard_ok(path, attrs):
-                reused += 1
-            else:
-                if obstacles is not None and obstacles.moving:  # sensors/obstacles hook
-                    obstacles.place(float(rx.times[index[0]]))
-                fields = compute_shard(scene_rt, solver, cfg, rx, index, codebook, names)
-                with atomic_h5(path) as h5:
-                    set_attrs(
-                        h5,
-                        {
-                            "schema_version": SCHEMA_VERSION,
-                            **attrs,
-                            "frequency_hz": cfg.frequency_hz,
-                        },
-                    )
-                    write_fields(h5, fields, cfg.output.compression_level)
-                computed += 1
-            if progress is not None:
-                progress("paths", k + 1, n_shards)
+    Returns the shards still to compute: all of them, or with ``resume`` those not already
+    written by an earlier run with the same identity. Raises :class:`OutputExistsError`.
+    """
+    out = Path(out)
+    _prepare_run_dir(out, plan.identity(), resume, overwrite)
+    if not resume:
+        return list(range(plan.n_shards))
+    return [
+        k for k in range(plan.n_shards) if not _shard_ok(out / shard_name(k), plan.shard_attrs(k))
+    ]
 
-    maps: list[RadioMapResult] = []
-    for i, map_cfg in enumerate(cfg.radio_maps):
-        maps.append(compute_radio_map(scene_rt, map_cfg, cfg))
-        if progress is not None:
-            progress("radio maps", i + 1, len(cfg.radio_maps))
 
-    import h5py
+def run_complete(plan: RunPlan, out: Path | str) -> bool:
+    """Whether ``out`` holds a finished run of ``plan`` (its manifest, the same identity)."""
+    out = Path(out)
+    if not (out / MANIFEST).is_file() or not (out / RUN_JSON).is_file():
+        return False
+    try:
+        old = json.loads((out / RUN_JSON).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return bool(old == plan.identity())
 
-    channels = out / CHANNELS
-    with atomic_h5(channels) as h5:
-        set_attrs(h5, _provenance(cfg, src))
-        h5.attrs["created_utc"] = dt.datetime.now(dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
-        h5.attrs["git_commit"] = _git_commit()
-        write_fields(
-            h5, _root_fields(cfg, rx, names, codebook, maps, src), cfg.output.compression_level
+
+class LoadedRun:
+    """A plan's scene loaded in Sionna with devices, codebook and solver: the state a
+    process keeps to compute shards and to finish the run.
+
+    Loading checks that no device is inside geometry (:class:`ConfigError` otherwise), so
+    nothing is written for a bad placement.
+    """
+
+    def __init__(self, plan: RunPlan) -> None:
+        from scenekit.rt.backend import import_sionna_rt
+
+        self.plan = plan
+        cfg = plan.cfg
+        self.scene = load_sionna_scene(plan.src, cfg)
+        # --- sensors/obstacles hook (docs/sensors.md): a no-op without [obstacles] ---
+        self.obstacles: Any = None
+        obstacles_cfg = obstacles_of(cfg)
+        if obstacles_cfg is not None:
+            from scenekit.rt.obstacles import Obstacles
+
+            self.obstacles = Obstacles(self.scene, cfg, obstacles_cfg)
+        # --- end hook ---
+        _check_devices(self.scene, cfg, plan.rx)
+        rt = import_sionna_rt()
+        self.names = object_table(self.scene)
+        self.codebook = _codebook(self.scene, cfg) if len(plan.rx) else None
+        self.solver = rt.PathSolver(deterministic=bool(cfg.solver.deterministic))
+
+    def compute_shard(self, out: Path | str, k: int) -> Path:
+        """Trace shard ``k`` (one solver call) and write it atomically; returns its path."""
+        plan, cfg = self.plan, self.plan.cfg
+        index = plan.shard_index(k)
+        if self.obstacles is not None and self.obstacles.moving:  # sensors/obstacles hook
+            self.obstacles.place(float(plan.rx.times[index[0]]))
+        fields = compute_shard(
+            self.scene, self.solver, cfg, plan.rx, index, self.codebook, self.names
         )
-        grp = h5.create_group("samples", track_order=True)
-        for k in range(n_shards):
-            grp[f"shard-{k:05d}"] = h5py.ExternalLink(shard_name(k), "/")
-        for rm in maps:
+        path = Path(out) / shard_name(k)
+        with atomic_h5(path) as h5:
             set_attrs(
-                h5[f"radio_maps/{rm.name}"],
+                h5,
                 {
-                    "kind": rm.kind,
-                    "center_m": np.array(rm.center),
-                    "size_m": np.array(rm.size),
-                    "cell_size_m": np.array(rm.cell_size),
-                    "orientation_rad": np.array(rm.orientation),
+                    "schema_version": SCHEMA_VERSION,
+                    **plan.shard_attrs(k),
+                    "frequency_hz": cfg.frequency_hz,
                 },
             )
+            write_fields(h5, fields, cfg.output.compression_level)
+        return path
 
-    image_paths: list[Path] = []
-    want_images = cfg.output.images if images is None else images
-    if want_images:
-        from scenekit.rt.sim_images import write_images
+    def finish(
+        self,
+        out: Path | str,
+        *,
+        progress: Progress | None = None,
+        images: bool | None = None,
+    ) -> tuple[int, list[str], list[Path]]:
+        """Radio maps, ``channels.h5``, images and (last) the manifest, once every shard is
+        written. Returns (manifest rows, radio map names, image paths)."""
+        plan, cfg, scene_rt, rx = self.plan, self.plan.cfg, self.scene, self.plan.rx
+        out = Path(out)
+        n_shards = plan.n_shards
+        missing = [k for k in range(n_shards) if not (out / shard_name(k)).is_file()]
+        if missing:
+            raise RuntimeError(f"{out}: shard {missing[0]} is missing; compute every shard first")
+        _remove_junk(out)  # temp files of attempts killed mid-write
+        if self.obstacles is not None and self.obstacles.moving and n_shards:
+            # the maps see the obstacles where the last shard put them, whoever computed it
+            self.obstacles.place(float(rx.times[plan.shard_index(n_shards - 1)[0]]))
+        maps: list[RadioMapResult] = []
+        for i, map_cfg in enumerate(cfg.radio_maps):
+            maps.append(compute_radio_map(scene_rt, map_cfg, cfg))
+            if progress is not None:
+                progress("radio maps", i + 1, len(cfg.radio_maps))
 
-        image_paths = write_images(out, scene_rt, cfg, rx, maps, n_shards, progress=progress)
+        import h5py
 
-    rows = _manifest_rows(out, n_shards, cfg)
-    # --- sensors/obstacles hook (docs/sensors.md): a no-op without [sensors]/[obstacles] ---
-    extra_columns: tuple[str, ...] = ()
-    if sensors_of(cfg) is not None or obstacles is not None:
-        from scenekit.rt.sensors import capture
+        channels = out / CHANNELS
+        with atomic_h5(channels) as h5:
+            set_attrs(h5, _provenance(cfg, plan.src))
+            h5.attrs["created_utc"] = dt.datetime.now(dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+            h5.attrs["git_commit"] = _git_commit()
+            write_fields(
+                h5,
+                _root_fields(cfg, rx, self.names, self.codebook, maps, plan.src),
+                cfg.output.compression_level,
+            )
+            grp = h5.create_group("samples", track_order=True)
+            for k in range(n_shards):
+                grp[f"shard-{k:05d}"] = h5py.ExternalLink(shard_name(k), "/")
+            for rm in maps:
+                set_attrs(
+                    h5[f"radio_maps/{rm.name}"],
+                    {
+                        "kind": rm.kind,
+                        "center_m": np.array(rm.center),
+                        "size_m": np.array(rm.size),
+                        "cell_size_m": np.array(rm.cell_size),
+                        "orientation_rad": np.array(rm.orientation),
+                    },
+                )
 
-        cap = capture(out, scene_rt, cfg, src.model, rx, obstacles, progress=progress)
-        rows, extra_columns = cap.extend_rows(rows), cap.columns
-    # --- end hook ---
-    write_manifest(out / MANIFEST, rows, extra_columns=extra_columns)
+        image_paths: list[Path] = []
+        want_images = cfg.output.images if images is None else images
+        if want_images:
+            from scenekit.rt.sim_images import write_images
+
+            image_paths = write_images(out, scene_rt, cfg, rx, maps, n_shards, progress=progress)
+
+        rows = _manifest_rows(out, n_shards, cfg)
+        # --- sensors/obstacles hook (docs/sensors.md): a no-op without [sensors]/[obstacles] ---
+        extra_columns: tuple[str, ...] = ()
+        if sensors_of(cfg) is not None or self.obstacles is not None:
+            from scenekit.rt.sensors import capture
+
+            cap = capture(out, scene_rt, cfg, plan.src.model, rx, self.obstacles, progress=progress)
+            rows, extra_columns = cap.extend_rows(rows), cap.columns
+        # --- end hook ---
+        write_manifest(out / MANIFEST, rows, extra_columns=extra_columns)
+        return len(rows), [m.name for m in maps], image_paths
+
+
+def simulate(
+    scene: Path | str,
+    config: SimulationConfig | Mapping[str, Any] | Path | str,
+    out: Path | str,
+    *,
+    resume: bool = False,
+    overwrite: bool = False,
+    progress: Progress | None = None,
+    images: bool | None = None,
+) -> SimulationResult:
+    """Simulate ``scene`` (a scene dir or Mitsuba XML) with ``config`` into ``out``.
+
+    ``config`` is a :class:`SimulationConfig`, a mapping with the same keys as the TOML file,
+    or the path of a ``.toml``/``.yaml``/``.json`` file.
+    Raises :class:`ScenekitError` subclasses for bad configs, scenes or outputs before any
+    Sionna call where possible. ``progress(stage, done, total)`` reports shard progress.
+    The phases (:func:`plan_run`, :class:`LoadedRun`, :func:`open_run`) are what
+    ``scenekit sweep`` runs as separate tasks.
+    """
+    t0 = time.perf_counter()
+    out = Path(out)
+    plan = plan_run(scene, config)
+    loaded = LoadedRun(plan)
+    todo = set(open_run(plan, out, resume=resume, overwrite=overwrite))
+    n_shards = plan.n_shards
+    for k in range(n_shards):
+        if k in todo:
+            loaded.compute_shard(out, k)
+        if progress is not None:
+            progress("paths", k + 1, n_shards)
+    n_rows, map_names, image_paths = loaded.finish(out, progress=progress, images=images)
     return SimulationResult(
         run_dir=out,
-        channels=channels,
+        channels=out / CHANNELS,
         manifest=out / MANIFEST,
-        n_receivers=len(rx),
-        n_samples=len(rows),
+        n_receivers=len(plan.rx),
+        n_samples=n_rows,
         n_shards=n_shards,
-        shards_computed=computed,
-        shards_reused=reused,
-        radio_maps=tuple(m.name for m in maps),
+        shards_computed=len(todo),
+        shards_reused=n_shards - len(todo),
+        radio_maps=tuple(map_names),
         images=tuple(image_paths),
         seconds=time.perf_counter() - t0,
     )
