@@ -1,6 +1,6 @@
 """Materials from evidence vs the truth: wall-material confusion matrix and the RF cost.
 
-For N seeds of ``scan simulate``'s building family (1-3 rooms, no furniture, partition
+For N seeds of ``scan synth``'s building family (1-3 rooms, no furniture, partition
 thickness drawn in 8-15 cm, exterior walls 20 cm concrete, interior walls plaster), reconstructs each bundle and
 matches every reconstructed wall to its true wall (parallel centre lines within 15 cm). Prints,
 weighted by wall area: the confusion matrix true material x assigned material, the agreement,

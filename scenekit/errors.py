@@ -9,6 +9,7 @@ traceback.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 
 class ScenekitError(Exception):
@@ -103,4 +104,12 @@ class PlausibilityError(ScenekitError):
         hint: str | None = None,
     ) -> None:
         super().__init__(message, path=path, hint=hint)
+        self.findings = findings
+
+
+class LintFailedError(ScenekitError):
+    """A pipeline's twin has lint findings at or above ``lint.fail_on``; ``findings`` lists them."""
+
+    def __init__(self, message: str, findings: list[dict[str, Any]], **kw: Any) -> None:
+        super().__init__(message, **kw)
         self.findings = findings

@@ -26,7 +26,7 @@ def _lint_imports(cwd: Path) -> subprocess.CompletedProcess[str]:
 def test_contracts_hold() -> None:
     run = _lint_imports(ROOT)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
-    assert "3 kept, 0 broken" in run.stdout
+    assert "4 kept, 0 broken" in run.stdout
 
 
 def test_a_wrong_import_breaks_the_layers(tmp_path: Path) -> None:

@@ -110,7 +110,7 @@ def test_config_file(tmp_path: Path) -> None:
     assert (cfg.name, cfg.model, cfg.timeout_s) == ("openai", "qwen2.5:7b", 9.0)
     path.write_text('[checker]\nname = "openai"\ntimeout = 5\n')
     with pytest.raises(
-        ConfigError, match="checker setting timeout: Extra inputs are not permitted"
+        ConfigError, match=r'\[checker\] unknown key "timeout"; did you mean "timeout_s"'
     ):
         load_checker_config(path)
     path.write_text('name = "openai"\n')

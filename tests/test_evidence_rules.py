@@ -221,7 +221,7 @@ def test_site_with_unknown_material_or_key_is_a_config_error(tmp_path: Path) -> 
         load_naming_rules([bad])
     bad.write_text('version = 1\n[site]\ninteriour_walls = "brick"\n')
     with pytest.raises(
-        ConfigError, match=r'site: unknown key "interiour_walls"; did you mean "interior_walls"'
+        ConfigError, match=r'unknown key "site\.interiour_walls"; did you mean "interior_walls"'
     ):
         load_naming_rules([bad])
 

@@ -120,9 +120,9 @@ def test_lint_errors_stop_the_run(tmp_path: Path) -> None:
 
 
 def test_config_errors_are_one_line(tmp_path: Path) -> None:
-    with pytest.raises(ConfigError, match=r"lint\.fail_onn: unknown key; did you mean fail_on"):
+    with pytest.raises(ConfigError, match=r'unknown key "lint\.fail_onn"; did you mean "fail_on"'):
         parse_pipeline_config(tiny_config(lint={"fail_onn": "error"}))
-    with pytest.raises(ConfigError, match="simulate: required"):
+    with pytest.raises(ConfigError, match=r'missing key "simulate"; add a \[simulate\] table'):
         parse_pipeline_config({})
     with pytest.raises(ConfigError, match="unknown stage"):
         run(tiny_run().bundle, TINY_CONFIG, tmp_path / "x", force=("simulat",))

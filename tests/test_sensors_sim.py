@@ -69,7 +69,7 @@ def test_config_hash_and_errors() -> None:
     with pytest.raises(ConfigError) as e:
         parse_config(base(sensors={"lidar": {"beam": 4}}))
     assert e.value.one_line().count("\n") == 0
-    assert "sensors.lidar.beam: unknown key" in e.value.message and "beams" in str(e.value.hint)
+    assert 'unknown key "sensors.lidar.beam"' in e.value.message and "beams" in str(e.value.hint)
     with pytest.raises(ConfigError, match="duplicate obstacle names"):
         parse_config(base(obstacles={"static": [PED, PED]}))
     with pytest.raises(ConfigError, match="no receiver set 'cars'"):
@@ -255,5 +255,5 @@ def test_sensor_tables_in_the_core_config() -> None:
     assert full.sensors is not None and full.obstacles is not None
     again = parse_config(json.loads(full.to_json()))
     assert again.to_json() == full.to_json()
-    with pytest.raises(ConfigError, match="did you mean beams"):
+    with pytest.raises(ConfigError, match='did you mean "beams"'):
         parse_config(base(sensors={"lidar": {"beam": 4}}))

@@ -28,7 +28,7 @@ def test_unknown_keys_and_ranges_are_one_line_errors() -> None:
     with pytest.raises(ConfigError) as exc:
         parse_config(bad, "sim.toml")
     line = exc.value.one_line()
-    assert "\n" not in line and "solver.max_dept: unknown key" in line and "max_depth" in line
+    assert "\n" not in line and 'unknown key "solver.max_dept"' in line and "max_depth" in line
 
     with pytest.raises(ConfigError, match="outside 1 MHz"):
         parse_config({**BASE, "frequency_hz": 3.5}, "sim.toml")
@@ -132,5 +132,5 @@ def test_cli_reports_bad_config_in_one_line(tmp_path: Path) -> None:
         app, ["simulate", str(tmp_path), "-c", str(cfg), "-o", str(tmp_path / "run")]
     )
     assert res.exit_code == 2
-    assert res.stderr.count("\n") == 1 and "transmitters.0.power_dBm: unknown key" in res.stderr
+    assert res.stderr.count("\n") == 1 and 'unknown key "transmitters.0.power_dBm"' in res.stderr
     assert "power_dbm" in res.stderr and not (tmp_path / "run").exists()

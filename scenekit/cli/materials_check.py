@@ -136,64 +136,41 @@ def check_cmd(
     Example: scenekit materials check scenes/office --checker openai
     --base-url http://127.0.0.1:11434/v1 --model qwen2.5:7b --apply -o scenes/office
     """
-    from scenekit.atomic import write_text_atomic
-    from scenekit.materials.checkers.cache import AnswerCache, default_cache_dir
-    from scenekit.materials.checkers.classes import mesh_loader
-    from scenekit.materials.checkers.config import load_checker_config
-    from scenekit.materials.checkers.keys import granted
-    from scenekit.materials.checkers.registry import create_checker
-    from scenekit.materials.checkers.review import apply_review, report_rows, review_scene
-    from scenekit.materials.itu import load_itu_table
-    from scenekit.materials.rules import load_naming_rules
-    from scenekit.materials.validity import check_scene_materials
-    from scenekit.scene.from_xml import load_scene_input
-    from scenekit.scene.scenedir import write_scene_dir
+    from scenekit.api import check_materials
+    from scenekit.materials.checkers.review import report_rows
 
     f_hz = parse_frequency(frequency)
     console = err_console()
     if apply and out is None:
         raise typer.BadParameter("--apply needs -o OUT (pass -o SCENE to update it in place)")
+    settings = {
+        "name": checker,
+        "base_url": base_url,
+        "model": model,
+        "api_key_env": api_key_env,
+        "timeout_s": timeout,
+        "retries": retries,
+        "max_total_s": max_time,
+        "structured": structured,
+    }
     try:
-        settings = load_checker_config(
-            config,
-            {
-                "name": checker,
-                "base_url": base_url,
-                "model": model,
-                "api_key_env": api_key_env,
-                "timeout_s": timeout,
-                "retries": retries,
-                "max_total_s": max_time,
-                "structured": structured,
-            },
-        )
-        with granted(api_key_env, settings.base_url):  # named here, so the user means it
-            the_checker = create_checker(settings)
-        table = load_itu_table()
-        naming = load_naming_rules(rules or [])
-        scene, meshes = load_scene_input(scene_path)
-        cache = None if no_cache else AnswerCache(cache_dir or default_cache_dir())
-        with progress_bar(f"asking {the_checker.name}") as update:
-            review = review_scene(
-                scene,
-                the_checker,
-                table=table,
-                rules=naming,
+        with progress_bar("asking the checker") as update:
+            review = check_materials(
+                scene_path,
+                settings=settings,
+                config=config,
                 frequency_hz=f_hz,
-                cache=cache,
-                load_mesh=mesh_loader(meshes),
+                rules=rules or [],
                 min_confidence=min_confidence,
+                out=out if apply else None,
+                override=override,
+                force=force,
+                cache_dir=cache_dir,
+                use_cache=not no_cache,
+                api_key_env=api_key_env,
+                report=report,
                 progress=update,
             )
-        new_scene = apply_review(scene, review, override=override) if apply else scene
-        if apply and out is not None:
-            check_scene_materials(new_scene, table, f_hz, source=scene_path)
-            same_place = out.resolve() == scene_path.resolve()
-            changed = new_scene != scene
-            if changed or not same_place:
-                write_scene_dir(new_scene, meshes, out, overwrite=force or same_place)
-        if report is not None:
-            write_text_atomic(report, review.to_json())
     except ScenekitError as exc:
         raise fail(exc) from None
 

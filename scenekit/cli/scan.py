@@ -1,10 +1,10 @@
-"""``scenekit scan simulate`` and ``scenekit reconstruct``."""
+"""``scenekit scan synth`` (synthetic scan bundles) and ``scenekit reconstruct``."""
 
 from __future__ import annotations
 
+import functools
 import json
 import sys
-import tomllib
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -23,30 +23,16 @@ scan_app = typer.Typer(
 
 
 def _sim_config(path: Path | None, overrides: dict[str, Any]) -> Any:
-    from pydantic import ValidationError
-
     from scenekit.scan.simulate import SimConfig
+    from scenekit.tomlfile import load_toml, validate_model
 
-    doc: dict[str, Any] = {}
-    if path is not None:
-        try:
-            doc = tomllib.loads(path.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ConfigError("config file not found", path=path) from None
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            raise ConfigError(f"invalid TOML: {exc}", path=path) from None
+    doc = load_toml(path, "scan config") if path is not None else {}
     doc.update({k: v for k, v in overrides.items() if v is not None})
-    try:
-        return SimConfig.model_validate(doc)
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        where = ".".join(str(x) for x in err["loc"])
-        msg = "unknown key" if err["type"] == "extra_forbidden" else err["msg"]
-        raise ConfigError(f"{where}: {msg}", path=path) from None
+    return validate_model(doc, SimConfig, path=path)
 
 
-@scan_app.command("simulate")
-def simulate(
+@scan_app.command("synth")
+def synth(
     out: Annotated[Path, typer.Argument(help="Bundle folder to write.", show_default=False)],
     rooms: Annotated[
         int | None, typer.Option("--rooms", help="Rooms along the corridor (1-8).")
@@ -93,8 +79,8 @@ def simulate(
     varied family (docs/reconstruct.md) draws a different storey for every seed and a
     VLP-16-like sensor; its scans keep each point's ring and azimuth index.
 
-    Example: `scenekit scan simulate bundles/office --rooms 3 --seed 1`, or
-    `scenekit scan simulate bundles/v7 --family varied --seed 7 --mount level`
+    Example: `scenekit scan synth bundles/office --rooms 3 --seed 1`, or
+    `scenekit scan synth bundles/v7 --family varied --seed 7 --mount level`
     """
     from scenekit.scan.simulate import simulate_bundle
 
@@ -125,6 +111,16 @@ def simulate(
         f"wrote {escape(str(out))}: {int(summary['scans'])} scans, {int(summary['points'])} points, "
         f"{summary['path_m']:.1f} m walked"
     )
+
+
+@scan_app.command("simulate", hidden=True)
+@functools.wraps(synth)
+def _simulate_alias(*args: Any, **kwargs: Any) -> None:
+    """The old name of ``scan synth`` (deprecated): says so in one line, then runs it."""
+    err_console().print(
+        "`scenekit scan simulate` is deprecated: use `scenekit scan synth` (same options)"
+    )
+    synth(*args, **kwargs)
 
 
 def reconstruct(
@@ -211,7 +207,7 @@ def reconstruct(
 
 
 def register(app: typer.Typer) -> None:
-    """Add ``scan simulate``, ``scan import`` and ``reconstruct`` to the app."""
+    """Add ``scan synth``, ``scan import`` and ``reconstruct`` to the app."""
     from scenekit.cli.scan_import import register as register_import
 
     register_import(scan_app)

@@ -64,23 +64,23 @@ _BAND_KEYS = ("f_min_ghz", "f_max_ghz", "a", "b", "c", "d")
 # -- Sionna's float32 arithmetic ------------------------------------------------------------
 
 
-def _f_ghz_f32(f_hz: float, *, opaque: bool = False) -> np.float32:
-    """``f_hz / 1e9`` [GHz] as Sionna computes it, as a float32 scalar."""
+def _f_ghz_f32(frequency_hz: float, *, opaque: bool = False) -> np.float32:
+    """``frequency_hz / 1e9`` [GHz] as Sionna computes it, as a float32 scalar."""
     with np.errstate(over="ignore", invalid="ignore"):
-        f32 = np.float32(f_hz)
+        f32 = np.float32(frequency_hz)
         return f32 * _INV_GHZ_F32 if opaque else f32 / _GHZ_F32
 
 
-def sionna_frequency_ghz(f_hz: float, *, opaque: bool = False) -> float:
-    """The frequency [GHz] that Sionna's ITU check sees for ``scene.frequency = f_hz`` [Hz].
+def sionna_frequency_ghz(frequency_hz: float, *, opaque: bool = False) -> float:
+    """The frequency [GHz] that Sionna's ITU check sees for ``scene.frequency = frequency_hz`` [Hz].
 
-    Sionna stores ``mi.Float(f_hz)`` (float32, round to nearest) and divides by ``1e9``. For a
+    Sionna stores ``mi.Float(frequency_hz)`` (float32, round to nearest) and divides by ``1e9``. For a
     Python or NumPy number that ``mi.Float`` is a Dr.Jit literal and the division is
     constant-folded with correct float32 rounding (``opaque=False``, the usual case). If the
     frequency is an already evaluated (opaque) ``mi.Float``, Dr.Jit instead multiplies by
     ``float32(1e-9)``, which rounds differently at some edges (``opaque=True``).
     """
-    return float(_f_ghz_f32(f_hz, opaque=opaque))
+    return float(_f_ghz_f32(frequency_hz, opaque=opaque))
 
 
 def _quotients(x: np.float32) -> tuple[np.float32, np.float32]:
@@ -216,20 +216,22 @@ class Band:
         lo, hi = self._edges_f32
         return bool(lo <= f_ghz32 <= hi)
 
-    def contains(self, f_hz: float) -> bool:
-        """Whether Sionna would use this band at ``f_hz`` [Hz] (inclusive, float32 like Sionna)."""
-        return self._contains_f32(_f_ghz_f32(f_hz))
+    def contains(self, frequency_hz: float) -> bool:
+        """Whether Sionna would use this band at ``frequency_hz`` [Hz] (inclusive, float32 like Sionna)."""
+        return self._contains_f32(_f_ghz_f32(frequency_hz))
 
-    def evaluate(self, f_hz: float) -> tuple[float, float]:
-        """``(eps_r, sigma [S/m])`` at ``f_hz`` [Hz], from the float32 frequency Sionna uses.
+    def evaluate(self, frequency_hz: float) -> tuple[float, float]:
+        """``(eps_r, sigma [S/m])`` at ``frequency_hz`` [Hz], from the float32 frequency Sionna uses.
 
         Does not check :meth:`contains`. Sionna's float32 ``pow`` (``exp2(y*log2(x))``) is off
         from this by about ``2**-24 * |exponent * log2(f_GHz)|`` relative: under 4e-6 for the
         built-in table, 1e-6 for most bands.
         """
-        f_ghz = sionna_frequency_ghz(f_hz)
+        f_ghz = sionna_frequency_ghz(frequency_hz)
         if not (math.isfinite(f_ghz) and f_ghz > 0.0):
-            raise FrequencyError(f"frequency must be a positive finite number [Hz], got {f_hz!r}")
+            raise FrequencyError(
+                f"frequency must be a positive finite number [Hz], got {frequency_hz!r}"
+            )
         return self.a * math.pow(f_ghz, self.b), self.c * math.pow(f_ghz, self.d)
 
 
@@ -250,35 +252,37 @@ class ItuMaterial:
         if not self.bands:
             raise MaterialError(f'ITU material "{self.name}" has no bands')
 
-    def band_at(self, f_hz: float) -> Band | None:
-        """The band Sionna uses at ``f_hz`` [Hz]: the first match in table order, or None."""
-        f_ghz32 = _f_ghz_f32(f_hz)
+    def band_at(self, frequency_hz: float) -> Band | None:
+        """The band Sionna uses at ``frequency_hz`` [Hz]: the first match in table order, or None."""
+        f_ghz32 = _f_ghz_f32(frequency_hz)
         for band in self.bands:
             if band._contains_f32(f_ghz32):
                 return band
         return None
 
-    def is_defined_at(self, f_hz: float) -> bool:
-        """Whether Sionna accepts ``scene.frequency = f_hz`` [Hz] for this material."""
-        return self.band_at(f_hz) is not None
+    def is_defined_at(self, frequency_hz: float) -> bool:
+        """Whether Sionna accepts ``scene.frequency = frequency_hz`` [Hz] for this material."""
+        return self.band_at(frequency_hz) is not None
 
-    def properties_at(self, f_hz: float) -> tuple[float, float]:
-        """``(eps_r, sigma [S/m])`` at ``f_hz`` [Hz]; FrequencyError where Sionna would raise."""
-        if not (math.isfinite(f_hz) and f_hz > 0.0):
-            raise FrequencyError(f"frequency must be a positive finite number [Hz], got {f_hz!r}")
-        band = self.band_at(f_hz)
+    def properties_at(self, frequency_hz: float) -> tuple[float, float]:
+        """``(eps_r, sigma [S/m])`` at ``frequency_hz`` [Hz]; FrequencyError where Sionna would raise."""
+        if not (math.isfinite(frequency_hz) and frequency_hz > 0.0):
+            raise FrequencyError(
+                f"frequency must be a positive finite number [Hz], got {frequency_hz!r}"
+            )
+        band = self.band_at(frequency_hz)
         if band is not None:
-            return band.evaluate(f_hz)
+            return band.evaluate(frequency_hz)
         message = (
-            f'ITU material "{self.name}" is not defined at {_fmt_ghz(f_hz / 1e9)} GHz '
+            f'ITU material "{self.name}" is not defined at {_fmt_ghz(frequency_hz / 1e9)} GHz '
             f"(valid bands: {self.describe_bands()})"
         )
-        if any(b.f_min_hz <= f_hz <= b.f_max_hz for b in self.bands):
+        if any(b.f_min_hz <= frequency_hz <= b.f_max_hz for b in self.bands):
             safe = _fmt_ranges_ghz(
                 ((lo / 1e9, hi / 1e9) for lo, hi in self.safe_frequency_ranges_hz()), digits=9
             )
             hint = (
-                f"Sionna computes in float32, where this is {sionna_frequency_ghz(f_hz):.9g} GHz, "
+                f"Sionna computes in float32, where this is {sionna_frequency_ghz(frequency_hz):.9g} GHz, "
                 f"just past a band edge; stay slightly inside, e.g. within {safe}"
             )
         else:
@@ -351,17 +355,17 @@ class ItuTable:
         matches = difflib.get_close_matches(key, self.names(), n=1, cutoff=0.6)
         return matches[0] if matches else None
 
-    def valid_at(self, f_hz: float) -> list[str]:
-        """Names of the materials defined at ``f_hz`` [Hz], in table order."""
-        return [name for name, mat in self.materials.items() if mat.is_defined_at(f_hz)]
+    def valid_at(self, frequency_hz: float) -> list[str]:
+        """Names of the materials defined at ``frequency_hz`` [Hz], in table order."""
+        return [name for name, mat in self.materials.items() if mat.is_defined_at(frequency_hz)]
 
-    def undefined_at(self, names: Iterable[str], f_hz: float) -> list[str]:
-        """Those of ``names`` (deduplicated, in order) not defined at ``f_hz`` [Hz].
+    def undefined_at(self, names: Iterable[str], frequency_hz: float) -> list[str]:
+        """Those of ``names`` (deduplicated, in order) not defined at ``frequency_hz`` [Hz].
 
         Unknown names raise MaterialError.
         """
         unique = list(dict.fromkeys(names))
-        return [name for name in unique if not self.get(name).is_defined_at(f_hz)]
+        return [name for name in unique if not self.get(name).is_defined_at(frequency_hz)]
 
     def common_ranges_hz(
         self, names: Iterable[str], *, safe: bool = False

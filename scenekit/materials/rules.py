@@ -37,7 +37,7 @@ from scenekit.materials.conditions import EvidenceCondition
 from scenekit.materials.itu import ItuTable, load_itu_table
 from scenekit.resources import material_tables_dir
 from scenekit.scene.model import Evidence
-from scenekit.tomlfile import parse_toml, read_limited_text
+from scenekit.tomlfile import parse_toml, read_limited_text, validate_model
 
 __all__ = [
     "CATEGORIES",
@@ -158,10 +158,10 @@ class NamingRule:
         """Whether a measured thickness replaces this rule's (defaults and ``[site]`` rules)."""
         return self.typical_thickness or self.is_default
 
-    def material_at(self, f_hz: float, table: ItuTable) -> str | None:
-        """The first of ``materials`` defined at ``f_hz`` [Hz], or None if none is."""
+    def material_at(self, frequency_hz: float, table: ItuTable) -> str | None:
+        """The first of ``materials`` defined at ``frequency_hz`` [Hz], or None if none is."""
         for name in self.materials:
-            if table.get(name).is_defined_at(f_hz):
+            if table.get(name).is_defined_at(frequency_hz):
                 return name
         return None
 
@@ -301,7 +301,6 @@ class _FileModel(BaseModel):
 
 
 _RULE_KEYS = tuple(_RuleModel.model_fields)
-_FILE_KEYS = tuple(_FileModel.model_fields)
 
 
 @dataclass(frozen=True)
@@ -341,10 +340,7 @@ def _pydantic_problem(exc: ValidationError, allowed: Sequence[str]) -> tuple[str
     err = exc.errors()[0]
     field = ".".join(str(part) for part in err["loc"])
     if err["type"] == "extra_forbidden":
-        nested: dict[str, tuple[str, ...]] = {
-            "when": tuple(EvidenceCondition.model_fields),
-            "site": tuple(_SiteModel.model_fields),
-        }
+        nested: dict[str, tuple[str, ...]] = {"when": tuple(EvidenceCondition.model_fields)}
         if len(err["loc"]) > 1 and str(err["loc"][0]) in nested:
             key = str(err["loc"][-1])
             keys = nested[str(err["loc"][0])]
@@ -442,13 +438,8 @@ def _build_rule(
 def _read_rule_file(path: Path, table: ItuTable) -> _RuleFile:
     text = _read_text(path)
     data = _parse_toml(text, path)
-    try:
-        top = _FileModel.model_validate(data)
-    except ValidationError as exc:
-        message, hint = _pydantic_problem(exc, _FILE_KEYS)
-        if message == 'missing key "version"':
-            hint = f"start the file with: version = {FORMAT_VERSION}"
-        raise ConfigError(message, path=path, hint=hint) from None
+    hint = f"start the file with: version = {FORMAT_VERSION}"
+    top = validate_model(data, _FileModel, path=path, hints={"version": hint})
     if top.version != FORMAT_VERSION:
         raise ConfigError(
             f"unsupported naming rules version {top.version}",

@@ -58,8 +58,8 @@ def check_scene_materials(
     checks = [(frequency_hz, "the carrier")]
     if frequency_hz != DEFAULT_FREQUENCY_HZ:
         checks.append((DEFAULT_FREQUENCY_HZ, "load time"))
-    for f_hz, when in checks:
-        bad = [m for m in by_material if not table.get(m).is_defined_at(f_hz)]
+    for frequency_hz, when in checks:
+        bad = [m for m in by_material if not table.get(m).is_defined_at(frequency_hz)]
         if not bad:
             continue
         parts = []
@@ -67,12 +67,12 @@ def check_scene_materials(
             objs = by_material[name]
             shown = ", ".join(objs[:3]) + (f" +{len(objs) - 3} more" if len(objs) > 3 else "")
             parts.append(
-                f'"{name}" is not defined at {f_hz / 1e9:g} GHz (objects {shown}; '
+                f'"{name}" is not defined at {frequency_hz / 1e9:g} GHz (objects {shown}; '
                 f"valid {table.get(name).describe_bands()})"
             )
-        load = f_hz == DEFAULT_FREQUENCY_HZ
+        load = frequency_hz == DEFAULT_FREQUENCY_HZ
         raise FrequencyError(
-            f"ITU materials undefined at {f_hz / 1e9:g} GHz ({when}): "
+            f"ITU materials undefined at {frequency_hz / 1e9:g} GHz ({when}): "
             + "; ".join(parts)
             + (
                 ". Sionna RT 2.2 evaluates ITU materials at 3.5 GHz when it loads XML"

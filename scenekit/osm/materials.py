@@ -68,14 +68,14 @@ class OsmMaterials:
         self,
         rules: NamingRules,
         table: ItuTable,
-        f_hz: float,
+        frequency_hz: float,
         *,
         ground: GroundKind = "medium_dry",
         ground_from_user: bool = False,
     ) -> None:
         self.rules = rules
         self.table = table
-        self.f_hz = f_hz
+        self.frequency_hz = frequency_hz
         self.ground_kind = ground
         self.ground_from_user = ground_from_user
         self._cache: dict[tuple[str, str, str], MaterialChoice] = {}
@@ -84,7 +84,7 @@ class OsmMaterials:
         match = self.rules.match(probe)
         if match is None or match.rule.category not in categories:
             return None
-        if match.rule.material_at(self.f_hz, self.table) is None:
+        if match.rule.material_at(self.frequency_hz, self.table) is None:
             return None
         return match.rule
 
@@ -120,10 +120,10 @@ class OsmMaterials:
             rule = default_rule
         if rule is None:
             raise FrequencyError(
-                f"no naming rule gives a material defined at {_ghz(self.f_hz)} for {default_probe!r}",
+                f"no naming rule gives a material defined at {_ghz(self.frequency_hz)} for {default_probe!r}",
                 hint="add a rule with --rules, or choose another --frequency",
             )
-        itu = rule.material_at(self.f_hz, self.table)
+        itu = rule.material_at(self.frequency_hz, self.table)
         assert itu is not None
         why = (
             f"OSM {tag_key}={tag_value}"
@@ -138,7 +138,7 @@ class OsmMaterials:
         band = (
             ""
             if not others or rule.materials[0] == itu
-            else (f"; {rule.materials[0]} is not defined at {_ghz(self.f_hz)}")
+            else (f"; {rule.materials[0]} is not defined at {_ghz(self.frequency_hz)}")
         )
         category = rule.category if rule.category != "other" else categories[0]
         choice = MaterialChoice(
@@ -148,7 +148,7 @@ class OsmMaterials:
                 decided_by="rule" if decided == "rule" else "default",
                 rule=rule.id,
                 detail=f"{why} -> probe {probe!r} -> naming rule {rule.id!r} -> "
-                f"{itu} at {_ghz(self.f_hz)}{band}",
+                f"{itu} at {_ghz(self.frequency_hz)}{band}",
             ),
         )
         self._cache[cache_key] = choice
@@ -170,14 +170,14 @@ class OsmMaterials:
     def ground(self) -> MaterialChoice:
         """Material of ``ground_000``: the configured ground type where defined, else concrete."""
         wanted = GROUND_MATERIALS[self.ground_kind]
-        itu = next((m for m in wanted if self.table.get(m).is_defined_at(self.f_hz)), None)
+        itu = next((m for m in wanted if self.table.get(m).is_defined_at(self.frequency_hz)), None)
         if itu is None:
             raise FrequencyError(
                 f"ground {self.ground_kind!r}: none of {', '.join(wanted)} is defined at "
-                f"{_ghz(self.f_hz)}",
+                f"{_ghz(self.frequency_hz)}",
                 hint="choose another --ground or --frequency",
             )
-        detail = f"--ground {self.ground_kind} -> {itu} at {_ghz(self.f_hz)}"
+        detail = f"--ground {self.ground_kind} -> {itu} at {_ghz(self.frequency_hz)}"
         if itu != wanted[0]:
             detail += f" ({wanted[0]} is only defined {self.table.get(wanted[0]).describe_bands()})"
         return MaterialChoice(

@@ -13,7 +13,6 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 from lxml import etree
-from pydantic import ValidationError
 
 from scenekit._version import __version__
 from scenekit.atomic import atomic_dir
@@ -22,6 +21,7 @@ from scenekit.errors import OutputExistsError, SceneFormatError
 from scenekit.scene.mesh_io import Faces, Vertices, read_ply_header, write_ply
 from scenekit.scene.mitsuba_xml import legacy_itu_type, material_name
 from scenekit.scene.model import RadioMaterialSpec, Scene
+from scenekit.tomlfile import validate_model
 
 SCENE_XML = "scene.xml"
 SCENE_JSON = "scene.json"
@@ -184,12 +184,7 @@ def read_scene_dir(path: Path) -> Scene:
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         line = getattr(exc, "lineno", None)
         raise SceneFormatError(f"invalid JSON: {exc}", path=sidecar, line=line) from None
-    try:
-        scene = Scene.model_validate(raw)
-    except ValidationError as exc:
-        first = exc.errors()[0]
-        where = ".".join(str(p) for p in first["loc"])
-        raise SceneFormatError(f"{where}: {first['msg']}", path=sidecar) from None
+    scene = validate_model(raw, Scene, path=sidecar, error=SceneFormatError)
     for obj in scene.objects:
         full = confined(path, obj.mesh)
         if full is None:

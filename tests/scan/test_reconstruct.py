@@ -195,7 +195,7 @@ def test_cli_simulate_and_reconstruct_errors(tmp_path: Path) -> None:
     app = _app()
     bundle = tmp_path / "b"
     res = runner.invoke(
-        app, ["scan", "simulate", str(bundle), "--rooms", "1", "--scans", "4", "--azimuth", "90"]
+        app, ["scan", "synth", str(bundle), "--rooms", "1", "--scans", "4", "--azimuth", "90"]
     )
     assert res.exit_code == 0, res.output
     assert len(read_bundle(bundle).scans) == 4
@@ -209,7 +209,7 @@ def test_cli_simulate_and_reconstruct_errors(tmp_path: Path) -> None:
     assert not (tmp_path / "s").exists()
     res = runner.invoke(app, ["reconstruct", str(tmp_path / "nope"), "-o", str(tmp_path / "s")])
     assert res.exit_code == 2 and "scan bundle folder not found" in res.output
-    res = runner.invoke(app, ["scan", "simulate", str(bundle), "--scans", "3"])
+    res = runner.invoke(app, ["scan", "synth", str(bundle), "--scans", "3"])
     assert res.exit_code == 2 and "already exists" in res.output
 
 
@@ -240,9 +240,9 @@ def test_cli_simulate_config_file(tmp_path: Path) -> None:
     app = _app()
     cfg = tmp_path / "sim.toml"
     cfg.write_text("beams = 8\nazimuth_steps = 64\nmax_scans = 2\nrooms = 1\n")
-    res = runner.invoke(app, ["scan", "simulate", str(tmp_path / "b"), "--config", str(cfg)])
+    res = runner.invoke(app, ["scan", "synth", str(tmp_path / "b"), "--config", str(cfg)])
     assert res.exit_code == 0, res.output
     assert read_bundle(tmp_path / "b").meta["sensor"]["beams"] == 8
     cfg.write_text("beems = 8\n")
-    res = runner.invoke(app, ["scan", "simulate", str(tmp_path / "c"), "--config", str(cfg)])
-    assert res.exit_code == 2 and "beems: unknown key" in res.output
+    res = runner.invoke(app, ["scan", "synth", str(tmp_path / "c"), "--config", str(cfg)])
+    assert res.exit_code == 2 and 'unknown key "beems"; did you mean "beams"?' in res.output

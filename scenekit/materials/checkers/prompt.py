@@ -102,21 +102,21 @@ def load_prompts(folder: Path | None = None) -> PromptTemplates:
     return PromptTemplates(version=meta["version"], system=texts["system"], user=texts["user"])
 
 
-def _materials_block(table: ItuTable, allowed: Sequence[str], f_hz: float) -> str:
+def _materials_block(table: ItuTable, allowed: Sequence[str], frequency_hz: float) -> str:
     lines = []
     for name in allowed:
         mat = table.get(name)
-        eps, sigma = mat.properties_at(f_hz)
+        eps, sigma = mat.properties_at(frequency_hz)
         lines.append(
             f"- {name}: eps_r {eps:.3g}, sigma {sigma:.3g} S/m; bands {mat.describe_bands()}"
         )
     return "\n".join(lines)
 
 
-def _rules_block(rules: NamingRules, table: ItuTable, f_hz: float) -> str:
+def _rules_block(rules: NamingRules, table: ItuTable, frequency_hz: float) -> str:
     lines = []
     for rule in rules:
-        valid = [m for m in rule.materials if table.get(m).is_defined_at(f_hz)]
+        valid = [m for m in rule.materials if table.get(m).is_defined_at(frequency_hz)]
         mats = ", ".join(valid) if valid else "(none valid here)"
         when = ""
         if rule.when is not None:

@@ -1,0 +1,109 @@
+"""Receiver placement: grid and point receivers inside a closed object are dropped."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from scenekit.pipeline.config import PipelineConfig
+from scenekit.rt.config import SimulationConfig
+
+__all__ = ["devices_config", "points_inside"]
+
+
+def _closed_meshes(scene_dir: Path) -> list[tuple[str, Any]]:
+    """(name, triangles [m, 3, 3]) of the watertight objects of a scene dir."""
+    import numpy as np
+
+    from scenekit.scene.mesh_io import read_mesh
+    from scenekit.scene.scenedir import read_scene_dir
+
+    out: list[tuple[str, Any]] = []
+    for obj in read_scene_dir(scene_dir).objects:
+        v, f = read_mesh(scene_dir / obj.mesh)
+        if len(f) < 4:
+            continue
+        _, weld = np.unique(np.round(v.astype(np.float64), 5), axis=0, return_inverse=True)
+        fw = weld.reshape(-1)[f]
+        edges = np.sort(np.concatenate([fw[:, [0, 1]], fw[:, [1, 2]], fw[:, [2, 0]]]), axis=1)
+        _, counts = np.unique(edges, axis=0, return_counts=True)
+        if (counts == 2).all():
+            out.append((obj.name, v.astype(np.float64)[f]))
+    return out
+
+
+def points_inside(scene_dir: Path, points: Any) -> list[tuple[int, str]]:
+    """Points [m] ``[n, 3]`` inside a closed object of a scene dir: ``(index, object)``.
+
+    Ray parity (one slightly tilted ray per point, Moller-Trumbore in numpy); open surfaces
+    (walls, floors as single quads) cannot contain a point.
+    """
+    import numpy as np
+
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    d = np.array([0.0123, 0.0371, 1.0])
+    d /= np.linalg.norm(d)
+    found: list[tuple[int, str]] = []
+    for name, tri in _closed_meshes(scene_dir):
+        e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+        pvec = np.cross(d, e2)  # [m, 3]
+        det = np.einsum("ij,ij->i", e1, pvec)
+        ok = np.abs(det) > 1e-12
+        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+        chunk = max(1, 1_000_000 // len(tri))
+        for start in range(0, len(pts), chunk):
+            p = pts[start : start + chunk]
+            tvec = p[:, None, :] - tri[None, :, 0]  # [n, m, 3]
+            u = np.einsum("nmj,mj->nm", tvec, pvec) * inv
+            qvec = np.cross(tvec, e1[None])
+            v = np.einsum("j,nmj->nm", d, qvec) * inv
+            t = np.einsum("mj,nmj->nm", e2, qvec) * inv
+            hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 1e-9)
+            for i in np.nonzero(hit.sum(axis=1) % 2 == 1)[0]:
+                found.append((start + int(i), name))
+    return sorted(found)
+
+
+def devices_config(
+    cfg: PipelineConfig, scenes: list[Path]
+) -> tuple[SimulationConfig, list[dict[str, Any]]]:
+    """The simulate config without grid/point receivers inside closed objects of ``scenes``.
+
+    Returns the config (unchanged when nothing is dropped) and the dropped receivers.
+    """
+    from scenekit.rt.config import GridReceivers, PointReceivers
+
+    sim = cfg.simulate
+    if not cfg.devices.drop_inside:
+        return sim, []
+    sets: list[Any] = []
+    dropped: list[dict[str, Any]] = []
+    changed = False
+    for rs in sim.receivers:
+        if not isinstance(rs, GridReceivers | PointReceivers):
+            sets.append(rs)
+            continue
+        pos = rs.positions()
+        bad: dict[int, str] = {}
+        for scene_dir in scenes:
+            for i, obj in points_inside(scene_dir, pos):
+                bad.setdefault(i, f"{scene_dir.name}/{obj}")
+        if not bad:
+            sets.append(rs)
+            continue
+        changed = True
+        for i, where in sorted(bad.items()):
+            dropped.append(
+                {"set": rs.name, "index": i, "position_m": pos[i].tolist(), "inside": where}
+            )
+        keep = [tuple(float(x) for x in p) for k, p in enumerate(pos) if k not in bad]
+        if keep:
+            velocity = getattr(rs, "velocity_m_per_s", (0.0, 0.0, 0.0))
+            sets.append(
+                PointReceivers(
+                    kind="points", name=rs.name, positions_m=keep, velocity_m_per_s=velocity
+                )
+            )
+    if not changed:
+        return sim, []
+    return sim.model_copy(update={"receivers": sets}), dropped
