@@ -59,6 +59,7 @@ METRICS = (
     ("door_precision", "door precision"),
     ("wall_material", "wall-material agreement"),
     ("pg_rmse_db", "path-gain RMSE [dB]"),
+    ("pg_rmse_materials_db", "  materials alone [dB]"),
     ("top1", "best-beam top-1"),
 )
 
@@ -194,11 +195,20 @@ def one_run(
     # the evidence of every matched wall, for the intensity calibration
     row["wall_evidence"] = [
         {"truth": truth, "area_m2": area, **{k: walls[k_][2].get(k) for k in EVIDENCE_KEYS}}
-        for k_, truth, area in agreement["matches"]
+        for k_, truth, area, _ in agreement["matches"]
     ]
+    # each true wall takes the material of the twin wall that covers most of it
+    carried: dict[str, tuple[float, str, float]] = {}
+    for k_, _, area, gi in agreement["matches"]:
+        itu, _, ev = walls[k_]
+        name = f"wall_{gi:03d}"
+        if itu is not None and area > carried.get(name, (0.0, "", 0.0))[0]:
+            carried[name] = (area, itu, float(ev.get("thickness_m") or 0.2))
+    row["carried_materials"] = {k: (m, t) for k, (_, m, t) in carried.items()}
     if rf:
         try:
-            row.update(_rf(work, seed, mount, quick, bundle, twin, align, gt_runs))
+            carried = row["carried_materials"]
+            row.update(_rf(work, seed, mount, quick, bundle, twin, align, gt_runs, carried))
         except ScenekitError as exc:
             row["rf_error"] = str(exc)
     row["seconds"] = time.perf_counter() - t0
@@ -232,8 +242,11 @@ def _rf(
     twin: Path,
     align: F64,
     gt_runs: dict[tuple[int, str], Path],
+    carried: dict[str, tuple[str, float]],
 ) -> dict[str, Any]:
-    """Ray-trace the same devices on the twin (moved onto the truth) and the ground truth.
+    """Ray-trace the same devices on the twin (moved onto the truth) and the ground truth,
+    and on the truth's geometry with the twin's wall materials (``carried``: GT wall name ->
+    ITU type, thickness [m]), which measures the materials alone.
 
     Receivers inside a closed object of either scene are dropped from both (as ``scenekit
     run`` does with ``devices.drop_inside``).
@@ -257,12 +270,34 @@ def _rf(
         simulate(gt_scene, sim, gt_runs[key], overwrite=True)
     simulate(aligned, sim, work / f"run{seed}_{mount}", overwrite=True)
     m = compare_runs(work / f"run{seed}_{mount}", gt_runs[key]).metrics
+    # materials alone: the true geometry with the twin's wall materials
+    mat_scene = work / f"gtm{seed}_{mount}"
+    _with_materials(gt_scene, mat_scene, carried)
+    simulate(mat_scene, sim, work / f"runm{seed}_{mount}", overwrite=True)
+    mm = compare_runs(work / f"runm{seed}_{mount}", gt_runs[key]).metrics
     return {
         "pg_rmse_db": m["path_gain_db"]["rmse"],
+        "pg_rmse_materials_db": mm["path_gain_db"]["rmse"],
         "top1": m.get("beams", {}).get("top1"),
         "receivers": len(sim["receivers"][0]["positions_m"]),
         "receivers_dropped": len(bad),
     }
+
+
+def _with_materials(src: Path, dest: Path, materials: dict[str, tuple[str, float]]) -> None:
+    """A copy of scene dir ``src`` whose named walls get (ITU type, thickness [m])."""
+    from scenekit.scene.scenedir import mesh_sources, read_scene_dir, write_scene_dir
+
+    scene = read_scene_dir(src)
+    objs = []
+    for obj in scene.objects:
+        if obj.name in materials and obj.material is not None:
+            itu, t = materials[obj.name]
+            mat = obj.material.model_copy(update={"itu_type": itu, "thickness_m": t})
+            obj = obj.model_copy(update={"material": mat, "material_name": None})
+        objs.append(obj)
+    new = scene.model_copy(update={"objects": objs})
+    write_scene_dir(new, mesh_sources(new, src), dest, overwrite=True)
 
 
 def _transform_scene(src: Path, dest: Path, t: F64) -> None:
@@ -427,7 +462,9 @@ def main(argv: list[str] | None = None) -> int:
             for mount in args.mounts.split(","):
                 row = one_run(work, seed, mount, args.quick, not args.no_rf, gt_runs, cfg)
                 rows.append(row)
-                brief = {k: v for k, v in row.items() if k != "wall_evidence"}
+                brief = {
+                    k: v for k, v in row.items() if k not in ("wall_evidence", "carried_materials")
+                }
                 print(json.dumps(brief, default=str), flush=True)
         print()
         print(summary(rows))

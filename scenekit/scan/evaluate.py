@@ -384,12 +384,13 @@ def wall_material_agreement(
     the true wall (``building.json``: ``itu``, else exterior concrete / interior
     plasterboard) whose centre line it lies on (parallel within 11 deg, within ``tol_m``).
     Also gives the area-weighted ``confusion`` {true: {assigned: m^2}} and, per matched twin
-    wall, ``matches`` (its index in ``walls``, true material, area [m^2]).
+    wall, ``matches`` (its index in ``walls``, true material, area [m^2], index of the true
+    wall in ``building["walls"]``).
     """
     t = np.eye(4) if align_t is None else align_t
     agree = total = unmatched = 0.0
     confusion: dict[str, dict[str, float]] = {}
-    matches: list[tuple[int, str, float]] = []
+    matches: list[tuple[int, str, float, int]] = []
     for k, (itu, v) in enumerate(walls):
         if len(v) < 3:
             continue
@@ -399,8 +400,8 @@ def wall_material_agreement(
         d = np.linalg.svd(xy - c, full_matrices=False)[2][0]
         s = (xy - c) @ d
         area = float(np.ptp(s) * np.ptp(xyz[:, 2]))
-        best: tuple[float, Mapping[str, Any]] | None = None
-        for w in building["walls"]:
+        best: tuple[float, Mapping[str, Any], int] | None = None
+        for gi, w in enumerate(building["walls"]):
             o, wd = np.array(w["origin"]), np.array(w["direction"])
             if abs(float(d @ wd)) < 0.98:
                 continue
@@ -408,7 +409,7 @@ def wall_material_agreement(
             off = abs(float(rel[0] * wd[1] - rel[1] * wd[0]))
             u = float(rel @ wd)
             if off < tol_m and -0.3 <= u <= w["length"] + 0.3 and (best is None or off < best[0]):
-                best = (off, w)
+                best = (off, w, gi)
         if best is None:
             unmatched += area
             continue
@@ -418,7 +419,7 @@ def wall_material_agreement(
         agree += area if itu == truth else 0.0
         row = confusion.setdefault(truth, {})
         row[str(itu)] = row.get(str(itu), 0.0) + area
-        matches.append((k, truth, area))
+        matches.append((k, truth, area, best[2]))
     return {
         "agreement": agree / total if total else None,
         "matched_area_m2": total,

@@ -667,18 +667,7 @@ def _openings(
     # opening (a steep ray under a lintel touches it at one face, lower at the centre)
     reach = np.zeros((4, 0))  # u min, u max, z min, z max
     if cross.any():
-        s = do[cross] / (do[cross] - dp[cross])
-        x = ray_origins[cross] + s[:, None] * (cloud[cross] - ray_origins[cross])
-        cu, cz = x @ u_axis, x[:, 2]
-        faces = []
-        for face in (-0.5 * wall.thickness, 0.5 * wall.thickness):
-            sf = (do[cross] - face) / (do[cross] - dp[cross])
-            xf = ray_origins[cross] + sf[:, None] * (cloud[cross] - ray_origins[cross])
-            faces.append((xf @ u_axis, xf[:, 2]))
-        (ua, za), (ub, zb) = faces
-        reach = np.stack(
-            [np.minimum(ua, ub), np.maximum(ua, ub), np.minimum(za, zb), np.maximum(za, zb)]
-        )
+        cu, cz, reach = _slab_reach(ray_origins[cross], cloud[cross], do[cross], dp[cross], wall)
         iu = np.floor((cu - wall.u0) / g).astype(np.int64)
         iz = np.floor((cz - z0) / g).astype(np.int64)
         ok = (iu >= 0) & (iu < nu) & (iz >= 0) & (iz < nz)
@@ -690,15 +679,13 @@ def _openings(
         steep = np.abs(ray @ n) >= 0.5 * np.linalg.norm(ray, axis=1)
         ecross = (np.sign(edo) != np.sign(edp)) & (np.abs(edo) > half) & steep
         if ecross.any():
-            s_e = edo[ecross] / (edo[ecross] - edp[ecross])
-            xe = eo[ecross] + s_e[:, None] * (ep[ecross] - eo[ecross])
-            eu, ez = xe @ u_axis, xe[:, 2]
+            eu, ez, _ = _slab_reach(eo[ecross], ep[ecross], edo[ecross], edp[ecross], wall)
             iu = np.floor((eu - wall.u0) / g).astype(np.int64)
             iz = np.floor((ez - z0) / g).astype(np.int64)
             ok = (iu >= 0) & (iu < nu) & (iz >= 0) & (iz < nz)
             np.add.at(through, (iu[ok], iz[ok]), 1.0)
-            # they vote, but do not place the edges: an empty ray's crossing is only as
-            # good as its pose at the scan's time stamp (the edges come from returns)
+            # they vote, but do not place the edges: dropouts make empty rays through solid
+            # wall too (placing edges with them, window recall fell 0.2 -> 0 on seed 0)
     on = np.abs(dp) <= half
     hu = cloud[on] @ u_axis
     hz = cloud[on][:, 2]
@@ -814,6 +801,26 @@ def _walked_through(
         hi = min(wall.u1 - 0.05, u + 0.5 * width_m)
         out.append(("door", Rect(lo, hi, z0, min(z1, z0 + cfg.door_height_m))))
     return sorted(out, key=lambda o: o[1].u0)
+
+
+def _slab_reach(
+    origins: F64, ends: F64, d_origin: F64, d_end: F64, wall: WallModel
+) -> tuple[F64, F64, F64]:
+    """Rays ``origins`` -> ``ends`` (M,3) crossing ``wall`` (signed distances ``d_origin``,
+    ``d_end`` to its centre plane [m]): (u, z) where they cross the centre plane, and their
+    extremes (u min, u max, z min, z max) over both faces of the slab, (4, M) [m]."""
+    s = d_origin / (d_origin - d_end)
+    x = origins + s[:, None] * (ends - origins)
+    faces = []
+    for face in (-0.5 * wall.thickness, 0.5 * wall.thickness):
+        sf = (d_origin - face) / (d_origin - d_end)
+        xf = origins + sf[:, None] * (ends - origins)
+        faces.append((xf @ wall.direction, xf[:, 2]))
+    (ua, za), (ub, zb) = faces
+    reach = np.stack(
+        [np.minimum(ua, ub), np.maximum(ua, ub), np.minimum(za, zb), np.maximum(za, zb)]
+    )
+    return x @ wall.direction, x[:, 2], reach
 
 
 def _across(coord: F64, depth: F64, sel: npt.NDArray[np.bool_], thickness: float) -> F64 | None:
