@@ -96,11 +96,10 @@ def check_materials(
     environment variable whose key may go to the checker's ``base_url``."""
     from scenekit.atomic import write_text_atomic
     from scenekit.materials.checkers.cache import AnswerCache, default_cache_dir
-    from scenekit.materials.checkers.classes import mesh_loader
     from scenekit.materials.checkers.config import load_checker_config
     from scenekit.materials.checkers.keys import granted
     from scenekit.materials.checkers.registry import create_checker
-    from scenekit.materials.checkers.review import apply_review, review_scene
+    from scenekit.materials.checkers.review import review_and_apply
     from scenekit.materials.itu import load_itu_table
     from scenekit.materials.rules import load_naming_rules
     from scenekit.materials.validity import check_scene_materials
@@ -116,19 +115,20 @@ def check_materials(
     cache = (
         AnswerCache(Path(cache_dir) if cache_dir else default_cache_dir()) if use_cache else None
     )
-    review = review_scene(
+    new_model, review = review_and_apply(
         model,
         checker,
         table=table,
         rules=load_naming_rules([Path(r) for r in rules]),
         frequency_hz=frequency_hz,
-        cache=cache,
-        load_mesh=mesh_loader(meshes),
+        meshes=meshes,
         min_confidence=min_confidence,
+        override=override,
+        cache=cache,
         progress=progress,
+        apply=out is not None,
     )
     if out is not None:
-        new_model = apply_review(model, review, override=override)
         check_scene_materials(new_model, table, frequency_hz, source=scene_path)
         same_place = Path(out).resolve() == scene_path.resolve()
         if new_model != model or not same_place:

@@ -340,23 +340,21 @@ def _assign(
     checker_cfg = cfg.materials.checker
     if use_checker and checker_cfg is not None and checker_cfg.name != "none":
         from scenekit.materials.checkers.cache import AnswerCache, default_cache_dir
-        from scenekit.materials.checkers.classes import mesh_loader
         from scenekit.materials.checkers.registry import create_checker
-        from scenekit.materials.checkers.review import apply_review, review_scene
+        from scenekit.materials.checkers.review import review_and_apply
 
-        checker = create_checker(checker_cfg)
-        review = review_scene(
+        scene, review = review_and_apply(
             scene,
-            checker,
+            create_checker(checker_cfg),
             table=table,
             rules=rules,
             frequency_hz=f_hz,
-            cache=AnswerCache(default_cache_dir()),
-            load_mesh=mesh_loader(mesh_sources(scene, src)),
+            meshes=mesh_sources(scene, src),
             min_confidence=cfg.materials.min_confidence,
+            override=cfg.materials.override,
+            cache=AnswerCache(default_cache_dir()),
             progress=progress,
         )
-        scene = apply_review(scene, review, override=cfg.materials.override)
         info["checker"] = json.loads(review.to_json())
     write_scene_dir(scene, mesh_sources(scene, src), dest, overwrite=True)
     return info

@@ -13,14 +13,20 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
 from scenekit.materials.checkers.answer import AnswerRejected, Proposal, parse_answer
 from scenekit.materials.checkers.base import Checker, CheckerError, FailureKind
 from scenekit.materials.checkers.cache import AnswerCache, CacheKey, table_sha256
-from scenekit.materials.checkers.classes import MeshLoader, NameClass, build_classes, clean_text
+from scenekit.materials.checkers.classes import (
+    MeshLoader,
+    NameClass,
+    build_classes,
+    clean_text,
+    mesh_loader,
+)
 from scenekit.materials.checkers.prompt import PromptTemplates, build_request, load_prompts
 from scenekit.materials.itu import ItuTable
 from scenekit.materials.rules import NamingRules
@@ -376,3 +382,37 @@ def report_rows(review: Review) -> list[dict[str, object]]:
             }
         )
     return rows
+
+
+def review_and_apply(
+    scene: Scene,
+    checker: Checker,
+    *,
+    table: ItuTable,
+    rules: NamingRules,
+    frequency_hz: float,
+    meshes: Mapping[str, object],
+    min_confidence: float = DEFAULT_MIN_CONFIDENCE,
+    override: bool = False,
+    cache: AnswerCache | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    apply: bool = True,
+) -> tuple[Scene, Review]:
+    """The one checker workflow of ``materials check`` and ``scenekit run``: review ``scene``
+    class by class at ``frequency_hz`` [Hz] (:func:`review_scene`, mesh hints from
+    ``meshes``), then, with ``apply``, apply the proposals at or above ``min_confidence``
+    (:func:`apply_review`). Returns the (new) scene and the review."""
+    review = review_scene(
+        scene,
+        checker,
+        table=table,
+        rules=rules,
+        frequency_hz=frequency_hz,
+        cache=cache,
+        load_mesh=mesh_loader(meshes),
+        min_confidence=min_confidence,
+        progress=progress,
+    )
+    if not apply:  # a dry run: the review says what would change, nothing is applied
+        return scene, review
+    return apply_review(scene, review, override=override), review
