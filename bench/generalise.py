@@ -272,7 +272,7 @@ def _rf(
     m = compare_runs(work / f"run{seed}_{mount}", gt_runs[key]).metrics
     # materials alone: the true geometry with the twin's wall materials
     mat_scene = work / f"gtm{seed}_{mount}"
-    _with_materials(gt_scene, mat_scene, carried)
+    with_wall_materials(gt_scene, mat_scene, carried)
     simulate(mat_scene, sim, work / f"runm{seed}_{mount}", overwrite=True)
     mm = compare_runs(work / f"runm{seed}_{mount}", gt_runs[key]).metrics
     return {
@@ -284,8 +284,9 @@ def _rf(
     }
 
 
-def _with_materials(src: Path, dest: Path, materials: dict[str, tuple[str, float]]) -> None:
-    """A copy of scene dir ``src`` whose named walls get (ITU type, thickness [m])."""
+def with_wall_materials(src: Path, dest: Path, materials: dict[str, tuple[str, float]]) -> None:
+    """A copy of scene dir ``src`` whose named walls get (ITU type, thickness [m]) (also
+    used by bench/materials.py)."""
     from scenekit.scene.scenedir import mesh_sources, read_scene_dir, write_scene_dir
 
     scene = read_scene_dir(src)

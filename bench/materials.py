@@ -33,8 +33,10 @@ from scenekit.materials.rules import load_naming_rules
 from scenekit.scan.reconstruct import reconstruct
 from scenekit.scan.simulate import SimConfig, simulate_bundle
 from scenekit.scene.mesh_io import read_mesh
-from scenekit.scene.model import Scene
 from scenekit.scene.scenedir import mesh_sources, read_scene_dir, write_scene_dir
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from generalise import with_wall_materials  # a sibling bench script
 
 TRUE_ITU = {True: "concrete", False: "plasterboard"}
 
@@ -97,24 +99,6 @@ def _sim_config(rooms: int) -> dict[str, Any]:
     }
 
 
-def _with_wall_materials(src: Path, dest: Path, materials: dict[str, tuple[str, float]]) -> None:
-    """A copy of scene dir ``src`` whose walls get (ITU type, thickness) from ``materials``."""
-    scene = read_scene_dir(src)
-    objs = []
-    for obj in scene.objects:
-        if obj.name in materials and obj.material is not None:
-            itu, t = materials[obj.name]
-            obj = obj.model_copy(
-                update={
-                    "material": obj.material.model_copy(update={"itu_type": itu, "thickness_m": t}),
-                    "material_name": None,
-                }
-            )
-        objs.append(obj)
-    new = Scene.model_validate({**scene.model_dump(), "objects": [o.model_dump() for o in objs]})
-    write_scene_dir(new, mesh_sources(new, src), dest)
-
-
 def rf_rmse(
     tmp: Path, bundle: Path, recon: Path, match: dict[str, int], rooms: int
 ) -> tuple[float, float]:
@@ -141,7 +125,7 @@ def rf_rmse(
         m = twin_scene.object(name).material
         if m is not None and m.itu_type is not None:
             carried[f"wall_{k:03d}"] = (m.itu_type, m.thickness_m)
-    _with_wall_materials(gt, tmp / "twinmat", carried)
+    with_wall_materials(gt, tmp / "twinmat", carried)
     runs = {}
     for label, scene in (("truth", gt), ("names", tmp / "names"), ("twinmat", tmp / "twinmat")):
         simulate(scene, cfg, tmp / f"run_{label}")

@@ -74,6 +74,7 @@ def closed_doors(
     occ[iu, iz] = True
     occ = ndimage.binary_closing(occ, structure=np.ones((3, 3)))
     labels, _ = ndimage.label(occ)
+    on_face = (np.abs(depth) >= inner) & (np.abs(depth) <= inner + FACE_CLEAR_M + 0.05)
     out: list[Rect] = []
     for k, sl in enumerate(ndimage.find_objects(labels), start=1):
         if sl is None:
@@ -102,28 +103,19 @@ def closed_doors(
         # face is not): face returns left or right of it, nearer the viewers
         d_leaf = float(np.median(pd[leaf]))
         beside = (
-            (np.abs(depth) >= inner)
-            & (np.abs(depth) <= inner + FACE_CLEAR_M + 0.05)
-            & (np.sign(depth) == np.sign(d_leaf if abs(d_leaf) > 0.005 else 1.0))
+            on_face
             & (((u > lo - SIDE_M) & (u < lo)) | ((u > hi) & (u < hi + SIDE_M)))
             & (cloud[:, 2] > floor_z + 0.1)
             & (cloud[:, 2] < top)
         )
-        if abs(d_leaf) <= 0.005:  # a leaf in the middle: a face on either side will do
-            beside |= (
-                (np.abs(depth) >= inner)
-                & (np.abs(depth) <= inner + FACE_CLEAR_M + 0.05)
-                & (((u > lo - SIDE_M) & (u < lo)) | ((u > hi) & (u < hi + SIDE_M)))
-                & (cloud[:, 2] > floor_z + 0.1)
-                & (cloud[:, 2] < top)
-            )
+        if abs(d_leaf) > 0.005:  # off-centre: the face on the leaf's side (a centred leaf: either)
+            beside &= np.sign(depth) == np.sign(d_leaf)
         if int(beside.sum()) < MIN_BESIDE:
             continue
         # the wall face above the leaf bounds its top: halfway to its lowest return there
         inset = 0.1 * (hi - lo)
         above = (
-            (np.abs(depth) >= inner)
-            & (np.abs(depth) <= inner + FACE_CLEAR_M + 0.05)
+            on_face
             & (u > lo + inset)
             & (u < hi - inset)
             & (cloud[:, 2] > top)

@@ -502,13 +502,6 @@ def _back_to_back(a: _Face, b: _Face, cfg: StructureConfig) -> bool:
     return 0.02 < sep < cfg.max_wall_thickness_m and overlap > 0.2
 
 
-def _backs(short: list[_Face], walls: list[_Face], cfg: StructureConfig) -> list[_Face]:
-    """The faces of ``short`` (too low to be walls on their own) that are the far face of a
-    wall face in ``walls``: seen from a room only up to the sensor's reach, the wall's other
-    side is still its other side."""
-    return [f for f in short if any(_back_to_back(w, f, cfg) for w in walls)]
-
-
 def _walls_from_faces(faces: list[_Face], cfg: StructureConfig) -> list[WallModel]:
     """Group faces into walls (opposite faces a wall thickness apart, or coplanar overlapping).
 
@@ -1076,9 +1069,11 @@ def extract_structure(
         if not seen_through(face.points, face.views, bounds):
             faces.append(face)
             used[idx] = True
-    backs = _backs([f for f, _ in short], faces, cfg)
+    # a face too low to be a wall on its own is the far side of one (seen from a room only
+    # up to the sensor's reach)
+    tall_faces = list(faces)
     for face, idx in short:
-        if any(face is b for b in backs):
+        if any(_back_to_back(w, face, cfg) for w in tall_faces):
             faces.append(face)
             used[idx] = True
     walls = _merge_doorways(_walls_from_faces(faces, cfg), cfg)

@@ -750,28 +750,9 @@ def make_varied_building(seed: int) -> Building:
             room = _Space(f"wing_{j}", _add(corner, (a, u)), u, lws[j], dw, hw[j])
             bld.room(room.name, "room", room.polygon(), hw[j])
             ends = (t_w / 2 if j == 0 else 0.0, t_w / 2 if j == n_wing - 1 else 0.0)
-            bld.wall(
-                room.at(0, 0),
-                u,
-                lws[j],
-                t_w,
-                True,
-                "concrete",
-                hw[j],
-                _windows(rng, lws[j], hw[j], 1),
-                ends,
-            )
-            bld.wall(
-                room.at(0, dw),
-                u,
-                lws[j],
-                t_w,
-                True,
-                "concrete",
-                hw[j],
-                _windows(rng, lws[j], hw[j], 1),
-                ends,
-            )
+            for side in (0.0, dw):  # the wing's two long exterior walls, one window each
+                windows = _windows(rng, lws[j], hw[j], 1)
+                bld.wall(room.at(0, side), u, lws[j], t_w, True, "concrete", hw[j], windows, ends)
             wing_rooms.append(room)
             spaces.append((room, False))
             a += lws[j]
