@@ -1,14 +1,18 @@
-"""Atomic file writes: temp file in the target folder, fsync, ``os.replace``, fsync the folder."""
+"""Atomic file writes: temp file in the target folder, fsync, ``os.replace``, fsync the folder;
+and the check that a resumed output folder is still the run its record says it is."""
 
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
+
+from scenekit.errors import OutputExistsError
 
 
 def _fsync_dir(folder: Path) -> None:
@@ -107,3 +111,15 @@ def atomic_dir(dest: Path | str) -> Iterator[Path]:
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         raise
+
+
+def check_resumable(out: Path, record: Path, ident: Mapping[str, Any], *, hint: str) -> None:
+    """Raise :class:`~scenekit.errors.OutputExistsError` naming every key of ``ident`` whose
+    value differs from the JSON run record ``record`` of the output folder ``out`` (so a
+    resumed run or sweep never mixes outputs of two configurations); ``hint`` says what to do."""
+    old = json.loads(record.read_text(encoding="utf-8"))
+    diff = [k for k in ident if old.get(k) != ident[k]]
+    if diff:
+        raise OutputExistsError(
+            f"cannot resume {out}: {', '.join(diff)} changed since it was started", hint=hint
+        )

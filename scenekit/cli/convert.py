@@ -2,21 +2,21 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Annotated
 
 import typer
 from rich.markup import escape
 
 from scenekit.cli.options import (
+    ForceScene,
+    SceneOut,
     err_console,
-    fail,
     parse_frequency,
     parse_params,
     progress_bar,
+    user_errors,
     warn_crossed_twice,
 )
-from scenekit.errors import ScenekitError
 
 
 def convert(
@@ -27,9 +27,7 @@ def convert(
             show_default=False,
         ),
     ],
-    out: Annotated[
-        Path, typer.Option("-o", "--out", help="Scene dir to write.", show_default=False)
-    ],
+    out: SceneOut,
     default_material: Annotated[
         str | None,
         typer.Option(
@@ -46,9 +44,7 @@ def convert(
         list[str] | None,
         typer.Option("--param", "-p", help="NAME=VALUE for $NAME in the XML (repeatable)."),
     ] = None,
-    force: Annotated[
-        bool, typer.Option("--force", help="Replace OUT if it is a scene dir.")
-    ] = False,
+    force: ForceScene = False,
     copy_external: Annotated[
         bool,
         typer.Option(
@@ -83,7 +79,7 @@ def convert(
 
     f_hz = parse_frequency(frequency)
     console = err_console()
-    try:
+    with user_errors():
         table = load_itu_table()
         spec = None
         if default_material is not None:
@@ -100,8 +96,6 @@ def convert(
                 progress=update,
                 copy_external=copy_external,
             )
-    except ScenekitError as exc:
-        raise fail(exc) from None
     for change in report.changes:
         console.print(f"  changed: {escape(change)}")
     n = len(report.scene.objects)

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 from rich.markup import escape
 
+from scenekit.cli.options import JsonFlag
 from scenekit.rt.doctor import DEFAULT_TIMEOUT_S
 
 if TYPE_CHECKING:
@@ -89,9 +90,7 @@ def _print_human(report: DoctorReport) -> None:
 
 
 def doctor(
-    json_output: Annotated[
-        bool, typer.Option("--json", help="Write the report as JSON on stdout (for scripts, CI).")
-    ] = False,
+    json_output: JsonFlag = False,
     no_raytrace: Annotated[
         bool, typer.Option("--no-raytrace", help="Skip the real ray-trace test (faster).")
     ] = False,

@@ -9,8 +9,7 @@ from typing import Annotated
 
 import typer
 
-from scenekit.cli.options import err_console, fail
-from scenekit.errors import ScenekitError
+from scenekit.cli.options import JsonFlag, err_console, user_errors
 
 __all__ = ["register"]
 
@@ -41,9 +40,7 @@ def deepmimo_command(
     overwrite: Annotated[
         bool, typer.Option("--overwrite", help="Replace an existing DeepMIMO scenario at -o.")
     ] = False,
-    json_out: Annotated[
-        bool, typer.Option("--json", help="Print a JSON report on stdout.")
-    ] = False,
+    json_out: JsonFlag = False,
 ) -> None:
     """Export paths (power, phase, delay, angles, interactions), TX/RX sets, materials and the
     scene meshes as a DeepMIMO v4 scenario that `deepmimo.load` reads (docs/deepmimo.md).
@@ -63,7 +60,7 @@ def deepmimo_command(
     from scenekit.materials.itu import load_itu_table
 
     table = load_itu_table()
-    try:
+    with user_errors():
         report = export_deepmimo(
             run_dir,
             out,
@@ -71,8 +68,6 @@ def deepmimo_command(
             overwrite=overwrite,
             itu=lambda itu_type, f_hz: table.get(itu_type).properties_at(f_hz),
         )
-    except ScenekitError as err:
-        raise fail(err) from None
     if json_out:
         sys.stdout.write(json.dumps(report.to_dict(), indent=2) + "\n")
         return

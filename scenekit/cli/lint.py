@@ -10,7 +10,8 @@ from typing import Annotated
 
 import typer
 
-from scenekit.errors import ConfigError, ScenekitError
+from scenekit.cli.options import parse_frequency, user_errors
+from scenekit.errors import ConfigError
 
 
 class Format(StrEnum):
@@ -38,8 +39,6 @@ def _codes(values: list[str] | None) -> list[str]:
 
 
 def _band(text: str) -> tuple[float, float]:
-    from scenekit.cli.options import parse_frequency
-
     lo, sep, hi = text.partition(":")
     if not sep:
         raise typer.BadParameter(f"{text!r} is not FMIN:FMAX (e.g. 24.25GHz:29.5GHz)")
@@ -47,11 +46,6 @@ def _band(text: str) -> tuple[float, float]:
     if f_lo > f_hi:
         raise typer.BadParameter(f"band {text!r} has FMIN > FMAX")
     return f_lo, f_hi
-
-
-def _fail(err: ScenekitError) -> typer.Exit:
-    sys.stderr.write(f"error: {err.one_line()}\n")
-    return typer.Exit(err.exit_code)
 
 
 HELP = """Check Mitsuba XML scenes for what would stop Sionna RT or make its physics wrong.
@@ -195,7 +189,7 @@ def lint(
     from scenekit.lint.registry import all_rules
     from scenekit.lint.runconfig import CliOverrides, build_run
 
-    try:
+    with user_errors():
         if explain is not None:
             if explain.upper() == "ALL":
                 for r in all_rules():
@@ -209,7 +203,7 @@ def lint(
             select=_codes(select) if select else None,
             extend_select=_codes(extend_select),
             ignore=_codes(ignore),
-            frequency_hz=_parse_freq(frequency),
+            frequency_hz=parse_frequency(frequency) if frequency is not None else None,
             band_hz=_band(band) if band is not None else None,
             fail_on=fail_on.value if fail_on is not None else None,
             rules=list(rules or []),
@@ -219,8 +213,6 @@ def lint(
         )
         run, threshold = build_run(paths, config, overrides)
         results, skipped = lint_paths(paths, run, fix=fix)
-    except ScenekitError as exc:
-        raise _fail(exc) from None
 
     if output_format is Format.text:
         colour = sys.stdout.isatty() and "NO_COLOR" not in os.environ
@@ -236,12 +228,6 @@ def lint(
     sys.stdout.flush()
     failing = any(f.severity.rank >= threshold.rank for r in results for f in r.findings)
     raise typer.Exit(1 if failing and not exit_zero else 0)
-
-
-def _parse_freq(text: str | None) -> float | None:
-    from scenekit.cli.options import parse_frequency
-
-    return parse_frequency(text) if text is not None else None
 
 
 def register(app: typer.Typer) -> None:

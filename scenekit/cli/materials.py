@@ -11,8 +11,16 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
-from scenekit.cli.options import err_console, fail, parse_frequency
-from scenekit.errors import ScenekitError
+from scenekit.cli.options import (
+    JsonFlag,
+    MaterialFrequency,
+    NamingRules,
+    SceneArg,
+    SceneOut,
+    err_console,
+    parse_frequency,
+    user_errors,
+)
 
 materials_app = typer.Typer(
     help="ITU-R P.2040 materials: print the table, assign materials by object names.",
@@ -28,34 +36,19 @@ def table_cmd(
             "--frequency", "-f", help="Show eps_r and sigma at this frequency (3.5e9, 28GHz)."
         ),
     ] = None,
-    as_json: Annotated[
-        bool, typer.Option("--json", help="Machine-readable JSON on stdout.")
-    ] = False,
+    as_json: JsonFlag = False,
 ) -> None:
     """Print the ITU-R P.2040 material table with its valid bands.
 
     With --frequency, each material's relative permittivity and conductivity [S/m] at
     that frequency, or "undefined" where the ITU fit has no band (Sionna refuses those).
     """
-    from scenekit.materials.itu import load_itu_table
+    from scenekit.materials.itu import load_itu_table, table_rows
 
     f_hz = parse_frequency(frequency) if frequency else None
-    try:
+    with user_errors():
         table = load_itu_table()
-    except ScenekitError as exc:
-        raise fail(exc) from None
-    rows = []
-    for name in table.names():
-        mat = table.get(name)
-        row: dict[str, object] = {"material": name, "bands": mat.describe_bands()}
-        if f_hz is not None:
-            band = mat.band_at(f_hz)
-            if band is None:
-                row.update(defined=False, relative_permittivity=None, conductivity_s_per_m=None)
-            else:
-                eps, sigma = band.evaluate(f_hz)
-                row.update(defined=True, relative_permittivity=eps, conductivity_s_per_m=sigma)
-        rows.append(row)
+    rows = table_rows(table, f_hz)
     if as_json:
         doc = {"table_version": table.version, "frequency_hz": f_hz, "materials": rows}
         sys.stdout.write(json.dumps(doc, indent=2) + "\n")
@@ -87,24 +80,10 @@ def table_cmd(
 
 @materials_app.command("assign")
 def assign_cmd(
-    scene_path: Annotated[
-        Path,
-        typer.Argument(
-            metavar="SCENE", help="Scene dir (or a Mitsuba XML file).", show_default=False
-        ),
-    ],
-    out: Annotated[
-        Path, typer.Option("-o", "--out", help="Scene dir to write.", show_default=False)
-    ],
-    rules: Annotated[
-        list[Path] | None,
-        typer.Option(
-            "--rules", "-r", help="Extra naming-rules TOML, tried before the defaults (repeatable)."
-        ),
-    ] = None,
-    frequency: Annotated[
-        str, typer.Option("--frequency", "-f", help="Pick the first rule material valid here.")
-    ] = "3.5GHz",
+    scene_path: SceneArg,
+    out: SceneOut,
+    rules: NamingRules = None,
+    frequency: MaterialFrequency = "3.5GHz",
     only_unassigned: Annotated[
         bool,
         typer.Option(
@@ -128,7 +107,7 @@ def assign_cmd(
 
     f_hz = parse_frequency(frequency)
     console = err_console()
-    try:
+    with user_errors():
         result = assign_scene_dir(
             scene_path,
             out,
@@ -137,8 +116,6 @@ def assign_cmd(
             force=force,
             only_unassigned=only_unassigned,
         )
-    except ScenekitError as exc:
-        raise fail(exc) from None
     for name, rule_id, label in result.assigned:
         console.print(f"  {escape(name)}: {escape(label)} (rule {escape(rule_id)})")
     for name, rule_id in result.no_valid_material:
@@ -167,9 +144,7 @@ def explain_cmd(
             "--rules", help="Extra rule files the scene was assigned with (to show their rule)."
         ),
     ] = None,
-    as_json: Annotated[
-        bool, typer.Option("--json", help="Machine-readable JSON on stdout.")
-    ] = False,
+    as_json: JsonFlag = False,
 ) -> None:
     """Say why OBJECT got its material: who decided (rule, evidence, checker, user), the
     rule and its conditions, the evidence the scan measured, and the reason given.
@@ -181,10 +156,8 @@ def explain_cmd(
     from scenekit.scene.scenedir import read_scene_dir
 
     folder = scene.parent if scene.suffix.lower() == ".xml" else scene
-    try:
+    with user_errors():
         info = explain_object(read_scene_dir(folder), name, load_naming_rules(list(rules or [])))
-    except ScenekitError as exc:
-        raise fail(exc) from None
     if as_json:
         sys.stdout.write(json.dumps(info, indent=2) + "\n")
         return

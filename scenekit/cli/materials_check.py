@@ -10,8 +10,16 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
-from scenekit.cli.options import err_console, fail, parse_frequency, progress_bar
-from scenekit.errors import ScenekitError
+from scenekit.cli.options import (
+    JsonFlag,
+    MaterialFrequency,
+    NamingRules,
+    SceneArg,
+    err_console,
+    parse_frequency,
+    progress_bar,
+    user_errors,
+)
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -24,12 +32,7 @@ STRICT_EXIT = 1
 
 
 def check_cmd(
-    scene_path: Annotated[
-        Path,
-        typer.Argument(
-            metavar="SCENE", help="Scene dir (or a Mitsuba XML file).", show_default=False
-        ),
-    ],
+    scene_path: SceneArg,
     checker: Annotated[
         str | None,
         typer.Option(
@@ -74,15 +77,8 @@ def check_cmd(
         str | None,
         typer.Option("--structured", help="auto | json_schema | json_object | off (default auto)."),
     ] = None,
-    frequency: Annotated[
-        str, typer.Option("--frequency", "-f", help="Only materials valid here are allowed.")
-    ] = "3.5GHz",
-    rules: Annotated[
-        list[Path] | None,
-        typer.Option(
-            "--rules", "-r", help="Extra naming-rules TOML shown to the checker (repeatable)."
-        ),
-    ] = None,
+    frequency: MaterialFrequency = "3.5GHz",
+    rules: NamingRules = None,
     min_confidence: Annotated[
         float,
         typer.Option(
@@ -115,7 +111,7 @@ def check_cmd(
     no_cache: Annotated[
         bool, typer.Option("--no-cache", help="Neither read nor write the cache.")
     ] = False,
-    as_json: Annotated[bool, typer.Option("--json", help="JSON report on stdout.")] = False,
+    as_json: JsonFlag = False,
     report: Annotated[
         Path | None, typer.Option("--report", help="Also write the JSON report to this file.")
     ] = None,
@@ -153,26 +149,23 @@ def check_cmd(
         "max_total_s": max_time,
         "structured": structured,
     }
-    try:
-        with progress_bar("asking the checker") as update:
-            review = check_materials(
-                scene_path,
-                settings=settings,
-                config=config,
-                frequency_hz=f_hz,
-                rules=rules or [],
-                min_confidence=min_confidence,
-                out=out if apply else None,
-                override=override,
-                force=force,
-                cache_dir=cache_dir,
-                use_cache=not no_cache,
-                api_key_env=api_key_env,
-                report=report,
-                progress=update,
-            )
-    except ScenekitError as exc:
-        raise fail(exc) from None
+    with user_errors(), progress_bar("asking the checker") as update:
+        review = check_materials(
+            scene_path,
+            settings=settings,
+            config=config,
+            frequency_hz=f_hz,
+            rules=rules or [],
+            min_confidence=min_confidence,
+            out=out if apply else None,
+            override=override,
+            force=force,
+            cache_dir=cache_dir,
+            use_cache=not no_cache,
+            api_key_env=api_key_env,
+            report=report,
+            progress=update,
+        )
 
     _print_table(review_title(review, f_hz), report_rows(review), console)
     for problem in review.problems:

@@ -1,4 +1,5 @@
-"""Shared CLI option parsing (frequencies with units, key=value params) and consoles."""
+"""Shared CLI option parsing (frequencies with units, key=value params), consoles, and the
+typer options that mean the same in several commands (as ``Annotated`` aliases)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import re
 import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Annotated
 
 import typer
 from rich.console import Console
@@ -18,6 +20,55 @@ _FREQ = re.compile(r"^\s*([0-9]*\.?[0-9]+(?:[eE][+-]?[0-9]+)?)\s*([kMGT]?Hz)?\s*
 _SCALE = {"": 1.0, "hz": 1.0, "khz": 1e3, "mhz": 1e6, "ghz": 1e9, "thz": 1e12}
 MIN_FREQUENCY_HZ = 1e6
 MAX_FREQUENCY_HZ = 1e12
+
+# -- options shared by several commands (same flags, same meaning) ----------------------------
+
+JsonFlag = Annotated[bool, typer.Option("--json", help="Machine-readable JSON on stdout.")]
+"""``--json``: the command's result (report, summary) as JSON on stdout; messages stay on stderr."""
+
+SceneArg = Annotated[
+    Path,
+    typer.Argument(metavar="SCENE", help="Scene dir (or a Mitsuba XML file).", show_default=False),
+]
+"""The scene a command reads: a scene dir or a Mitsuba XML file."""
+
+SceneOut = Annotated[
+    Path, typer.Option("-o", "--out", help="Scene dir to write.", show_default=False)
+]
+"""``-o/--out``: the scene dir a command writes."""
+
+ForceScene = Annotated[bool, typer.Option("--force", help="Replace OUT if it is a scene dir.")]
+"""``--force``: replace an existing scene dir at OUT (anything else there is refused)."""
+
+ForceBundle = Annotated[bool, typer.Option("--force", help="Replace OUT if it is a bundle.")]
+"""``--force``: replace an existing scan bundle at OUT (anything else there is refused)."""
+
+MaterialFrequency = Annotated[
+    str,
+    typer.Option(
+        "--frequency", "-f", help="Choose materials valid at this frequency (3.5e9, 28GHz)."
+    ),
+]
+"""``-f/--frequency``: the carrier [text with units, see :func:`parse_frequency`] at which
+every material chosen (by a rule or a checker) must be defined."""
+
+NamingRules = Annotated[
+    list[Path] | None,
+    typer.Option(
+        "--rules", "-r", help="Extra naming-rules TOML, tried before the defaults (repeatable)."
+    ),
+]
+"""``-r/--rules``: naming-rule files tried before the packaged defaults."""
+
+ResumeFlag = Annotated[
+    bool,
+    typer.Option("--resume", help="Continue an earlier run into OUT, keeping what it completed."),
+]
+"""``--resume``: keep the complete parts of an earlier run (or sweep) into OUT; it must have
+been started with the same inputs."""
+
+OverwriteFlag = Annotated[bool, typer.Option("--overwrite", help="Replace an earlier run in OUT.")]
+"""``--overwrite``: remove an earlier run (or sweep) in OUT first; anything else there is refused."""
 
 
 def parse_frequency(text: str) -> float:
@@ -55,6 +106,16 @@ def fail(err: ScenekitError) -> typer.Exit:
     """Print a user error as one line on stderr and return the ``typer.Exit`` to raise."""
     sys.stderr.write(f"error: {err.one_line()}\n")
     return typer.Exit(err.exit_code)
+
+
+@contextlib.contextmanager
+def user_errors() -> Iterator[None]:
+    """Turn a :class:`~scenekit.errors.ScenekitError` raised inside into :func:`fail`'s one
+    line on stderr and its exit code (every other exception passes through)."""
+    try:
+        yield
+    except ScenekitError as exc:
+        raise fail(exc) from None
 
 
 @contextlib.contextmanager

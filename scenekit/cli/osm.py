@@ -10,8 +10,17 @@ from typing import Annotated, Literal
 import typer
 from rich.markup import escape
 
-from scenekit.cli.options import err_console, fail, parse_frequency, progress_bar
-from scenekit.errors import ConfigError, ScenekitError
+from scenekit.cli.options import (
+    ForceScene,
+    JsonFlag,
+    MaterialFrequency,
+    SceneOut,
+    err_console,
+    parse_frequency,
+    progress_bar,
+    user_errors,
+)
+from scenekit.errors import ConfigError
 
 GroundChoice = Literal["medium_dry", "wet", "very_dry", "concrete"]
 RoadChoice = Literal["all", "vehicle", "none"]
@@ -22,9 +31,7 @@ def osm(
         Path,
         typer.Argument(help="OpenStreetMap file (.osm XML or .osm.pbf).", show_default=False),
     ],
-    out: Annotated[
-        Path, typer.Option("-o", "--out", help="Scene dir to write.", show_default=False)
-    ],
+    out: SceneOut,
     bbox: Annotated[
         str | None,
         typer.Option(
@@ -40,10 +47,7 @@ def osm(
     radius: Annotated[
         float | None, typer.Option("--radius", help="Half-side of the area around --centre [m].")
     ] = None,
-    frequency: Annotated[
-        str,
-        typer.Option("--frequency", "-f", help="Choose materials valid at this frequency."),
-    ] = "3.5GHz",
+    frequency: MaterialFrequency = "3.5GHz",
     storey_height: Annotated[
         float, typer.Option("--storey-height", min=0.5, max=20.0, help="Height of one level [m].")
     ] = 3.0,
@@ -77,12 +81,8 @@ def osm(
     png: Annotated[
         bool, typer.Option("--png/--no-png", help="Write footprints.png (top-down map).")
     ] = True,
-    json_out: Annotated[
-        bool, typer.Option("--json", help="Print the report as JSON on stdout.")
-    ] = False,
-    force: Annotated[
-        bool, typer.Option("--force", help="Replace OUT if it is a scene dir.")
-    ] = False,
+    json_out: JsonFlag = False,
+    force: ForceScene = False,
 ) -> None:
     """Build an outdoor scene dir from an OpenStreetMap file, offline, without Blender.
 
@@ -102,7 +102,7 @@ def osm(
 
     f_hz = parse_frequency(frequency)
     console = err_console()
-    try:
+    with user_errors():
         require_osm_deps()
         from scenekit.osm.buildings import HeightOptions
         from scenekit.osm.geo import bbox_around, parse_bbox, parse_centre
@@ -141,8 +141,6 @@ def osm(
                     update(count[0], n)
 
             write_osm_scene(result, out, overwrite=force, png=png, progress=step)
-    except ScenekitError as exc:
-        raise fail(exc) from None
     rep = result.report
     if json_out:
         sys.stdout.write(json.dumps(rep.as_dict(), indent=2) + "\n")
@@ -171,9 +169,7 @@ def compose(
             show_default=False,
         ),
     ],
-    out: Annotated[
-        Path, typer.Option("-o", "--out", help="Scene dir to write.", show_default=False)
-    ],
+    out: SceneOut,
     replace_building: Annotated[
         bool,
         typer.Option(
@@ -183,9 +179,7 @@ def compose(
     prefix: Annotated[
         str, typer.Option("--prefix", help="Prefix for indoor names that clash with outdoor ones.")
     ] = "indoor_",
-    force: Annotated[
-        bool, typer.Option("--force", help="Replace OUT if it is a scene dir.")
-    ] = False,
+    force: ForceScene = False,
 ) -> None:
     """Place an indoor scene inside an outdoor one: one scene dir, unique names.
 
@@ -196,7 +190,7 @@ def compose(
     from scenekit.osm.compose import compose_scenes, parse_placement
 
     console = err_console()
-    try:
+    with user_errors():
         placement = parse_placement(at)
         with progress_bar("writing meshes") as update:
             count = [0]
@@ -215,8 +209,6 @@ def compose(
                 overwrite=force,
                 progress=step,
             )
-    except ScenekitError as exc:
-        raise fail(exc) from None
     e, n, z = report.offset_m
     console.print(
         f"wrote {escape(str(out))}: {report.outdoor_objects} outdoor + "

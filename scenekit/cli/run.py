@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 from rich.markup import escape
 
-from scenekit.cli.options import err_console, fail
+from scenekit.cli.options import JsonFlag, err_console, fail
 from scenekit.errors import ScenekitError
 
 if TYPE_CHECKING:
@@ -122,9 +122,7 @@ def run_command(
         list[str] | None,
         typer.Option("--force", help="Redo this stage even if up to date (repeatable)."),
     ] = None,
-    json_out: Annotated[
-        bool, typer.Option("--json", help="Print a JSON summary on stdout.")
-    ] = False,
+    json_out: JsonFlag = False,
     api_key_env: Annotated[
         str | None,
         typer.Option(

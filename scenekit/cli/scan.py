@@ -11,8 +11,16 @@ from typing import Annotated, Any
 import typer
 from rich.markup import escape
 
-from scenekit.cli.options import err_console, fail, progress_bar
-from scenekit.errors import ConfigError, ScenekitError
+from scenekit.cli.options import (
+    ForceBundle,
+    ForceScene,
+    JsonFlag,
+    SceneOut,
+    err_console,
+    progress_bar,
+    user_errors,
+)
+from scenekit.errors import ConfigError
 
 scan_app = typer.Typer(
     name="scan",
@@ -70,7 +78,7 @@ def synth(
     config: Annotated[
         Path | None, typer.Option("--config", help="TOML with any SimConfig field.")
     ] = None,
-    force: Annotated[bool, typer.Option("--force", help="Replace OUT if it is a bundle.")] = False,
+    force: ForceBundle = False,
 ) -> None:
     """Ray-cast a multi-room building with a spinning LiDAR along a walking tour.
 
@@ -84,7 +92,7 @@ def synth(
     """
     from scenekit.scan.simulate import simulate_bundle
 
-    try:
+    with user_errors():
         if family is not None and family not in ("office", "varied"):
             raise ConfigError(f"--family {family!r}: use office or varied")
         if mount is not None and mount not in ("level", "tilted"):
@@ -105,8 +113,6 @@ def synth(
         )
         with progress_bar("ray-casting scans") as update:
             summary = simulate_bundle(out, cfg, overwrite=force, progress=update)
-    except ScenekitError as exc:
-        raise fail(exc) from None
     err_console().print(
         f"wrote {escape(str(out))}: {int(summary['scans'])} scans, {int(summary['points'])} points, "
         f"{summary['path_m']:.1f} m walked"
@@ -125,9 +131,7 @@ def _simulate_alias(*args: Any, **kwargs: Any) -> None:
 
 def reconstruct(
     bundle: Annotated[Path, typer.Argument(help="Scan bundle folder.", show_default=False)],
-    out: Annotated[
-        Path, typer.Option("-o", "--out", help="Scene dir to write.", show_default=False)
-    ],
+    out: SceneOut,
     config: Annotated[
         Path | None,
         typer.Option(
@@ -141,12 +145,8 @@ def reconstruct(
             "--report", help="Write report.json + plan.png (metrics vs ground_truth/ when present)."
         ),
     ] = False,
-    json_out: Annotated[
-        bool, typer.Option("--json", help="Print the report as JSON on stdout.")
-    ] = False,
-    force: Annotated[
-        bool, typer.Option("--force", help="Replace OUT if it is a scene dir.")
-    ] = False,
+    json_out: JsonFlag = False,
+    force: ForceScene = False,
     threads: Annotated[
         int | None,
         typer.Option(
@@ -171,13 +171,11 @@ def reconstruct(
     from scenekit.scan.reconstruct import reconstruct as run
 
     console = err_console()
-    try:
+    with user_errors():
         cfg = load_config(config)
         result = run(
             bundle, out, cfg, report=report, overwrite=force, progress=progress_bar, threads=threads
         )
-    except ScenekitError as exc:
-        raise fail(exc) from None
     rep = result.report
     console.print(
         f"wrote {escape(str(out))}: {rep['objects']} objects, {rep['triangles']} triangles, "

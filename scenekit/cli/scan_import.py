@@ -10,8 +10,8 @@ from typing import Annotated, Literal
 import typer
 from rich.markup import escape
 
-from scenekit.cli.options import err_console, fail
-from scenekit.errors import ConfigError, ScenekitError
+from scenekit.cli.options import ForceBundle, JsonFlag, err_console, user_errors
+from scenekit.errors import ConfigError
 
 Format = Literal["auto", "rosbag", "e57", "las", "kitti"]
 
@@ -78,10 +78,8 @@ def import_cmd(
             help="LAS/LAZ: auto, registered_cloud, airborne or terrestrial_scanner.",
         ),
     ] = "auto",
-    as_json: Annotated[
-        bool, typer.Option("--json", help="Print the import report as JSON.")
-    ] = False,
-    force: Annotated[bool, typer.Option("--force", help="Replace OUT if it is a bundle.")] = False,
+    as_json: JsonFlag = False,
+    force: ForceBundle = False,
 ) -> None:
     """Turn real-world recordings into a scan bundle for `scenekit reconstruct` / `scenekit run`.
 
@@ -98,7 +96,7 @@ def import_cmd(
 
     console = err_console()
     report: ImportReport
-    try:
+    with user_errors():
         kind = fmt if fmt != "auto" else detect_format(src[0])
         if kind != "las" and len(src) != 1:
             raise ConfigError(f"--format {kind} takes one input, got {len(src)}")
@@ -152,8 +150,6 @@ def import_cmd(
             raise ConfigError(
                 f"unknown --format {fmt!r}", hint="use auto, rosbag, e57, las or kitti"
             )
-    except ScenekitError as exc:
-        raise fail(exc) from None
     if as_json:
         sys.stdout.write(json.dumps(report.__dict__, default=str, indent=2) + "\n")
     console.print(

@@ -11,8 +11,14 @@ from typing import Annotated
 
 import typer
 
-from scenekit.cli.options import err_console, fail, warn_crossed_twice
-from scenekit.errors import ScenekitError
+from scenekit.cli.options import (
+    JsonFlag,
+    OverwriteFlag,
+    ResumeFlag,
+    err_console,
+    user_errors,
+    warn_crossed_twice,
+)
 
 __all__ = ["register"]
 
@@ -30,12 +36,8 @@ def simulate_command(
     out: Annotated[
         Path, typer.Option("--out", "-o", help="Run directory to write.", show_default=False)
     ],
-    resume: Annotated[
-        bool, typer.Option("--resume", help="Continue an interrupted run in RUN_DIR.")
-    ] = False,
-    overwrite: Annotated[
-        bool, typer.Option("--overwrite", help="Replace an existing run in RUN_DIR.")
-    ] = False,
+    resume: ResumeFlag = False,
+    overwrite: OverwriteFlag = False,
     images: Annotated[
         bool | None,
         typer.Option(
@@ -44,9 +46,7 @@ def simulate_command(
             show_default=False,
         ),
     ] = None,
-    json_out: Annotated[
-        bool, typer.Option("--json", help="Print a JSON summary on stdout.")
-    ] = False,
+    json_out: JsonFlag = False,
 ) -> None:
     """Trace paths, CIR/CFR/taps, beam labels and radio maps into channels.h5 + manifest.csv."""
     from scenekit.cli.options import progress_bar
@@ -61,19 +61,16 @@ def simulate_command(
         bar[0](done, total)
 
     warn_crossed_twice(scene, err_console())
-    try:
-        with stack:
-            result = simulate(
-                scene,
-                config,
-                out,
-                resume=resume,
-                overwrite=overwrite,
-                progress=progress,
-                images=images,
-            )
-    except ScenekitError as err:
-        raise fail(err) from None
+    with user_errors(), stack:
+        result = simulate(
+            scene,
+            config,
+            out,
+            resume=resume,
+            overwrite=overwrite,
+            progress=progress,
+            images=images,
+        )
     summary = {
         "run_dir": str(result.run_dir),
         "channels": str(result.channels),

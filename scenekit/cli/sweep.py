@@ -12,8 +12,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 from rich.markup import escape
 
-from scenekit.cli.options import err_console, fail
-from scenekit.errors import ScenekitError
+from scenekit.cli.options import JsonFlag, OverwriteFlag, ResumeFlag, err_console, user_errors
 
 if TYPE_CHECKING:
     from scenekit.sweep.driver import SweepProgress
@@ -89,18 +88,12 @@ def sweep_command(
             "--address", help="Ray cluster to join (auto, or HOST:PORT).", show_default=False
         ),
     ] = None,
-    resume: Annotated[
-        bool, typer.Option("--resume", help="Keep complete cells and shards of an earlier run.")
-    ] = False,
-    overwrite: Annotated[
-        bool, typer.Option("--overwrite", help="Replace an existing sweep in DIR.")
-    ] = False,
+    resume: ResumeFlag = False,
+    overwrite: OverwriteFlag = False,
     max_retries: Annotated[
         int, typer.Option("--max-retries", help="Retries of a task whose worker died.")
     ] = 3,
-    json_out: Annotated[
-        bool, typer.Option("--json", help="Print the summary as JSON on stdout.")
-    ] = False,
+    json_out: JsonFlag = False,
 ) -> None:
     """Simulate every scene x transmitter placement x config into one run dir each.
 
@@ -126,7 +119,7 @@ def sweep_command(
 
     console = err_console()
     try:
-        with stack:
+        with user_errors(), stack:
             result = sweep(
                 spec,
                 out,
@@ -139,8 +132,6 @@ def sweep_command(
                 max_retries=max_retries,
                 progress=progress,
             )
-    except ScenekitError as err:
-        raise fail(err) from None
     except KeyboardInterrupt:
         sys.stderr.write(f"interrupted; `--resume` continues {out} where it stopped\n")
         raise typer.Exit(130) from None

@@ -9,8 +9,9 @@ meshes share is listed once (``os.scandir``: its entries' types come without a s
 so a mesh costs one open, one small read and one close.
 
 :func:`analyse` reads a PLY header (:func:`scenekit.scene.ply.read_head`), or the whole file
-when bodies are checked; the results of files that were stat'ed are cached across lint
-runs by (path, mtime, size), and every result within one run by path.
+(:func:`~scenekit.scene.ply.read_all`) when bodies are checked; the results of files that
+were stat'ed are cached across lint runs by (path, mtime, size), and every result within one
+run by path.
 """
 
 from __future__ import annotations
@@ -245,7 +246,7 @@ def analyse(path: str, shape_type: str, deep: bool, planes: bool) -> MeshInfo:
     if shape_type != "ply":
         return _analyse_other(Path(path), deep, planes)
     try:
-        data = _read_all(path) if deep else ply.read_head(path)
+        data = ply.read_all(path) if deep else ply.read_head(path)
     except OSError as exc:
         return MeshInfo([("SK405", f"cannot read mesh: {exc.strerror}")])
     try:
@@ -268,22 +269,6 @@ def _counts(header: ply.Header) -> tuple[int, int]:
     """Vertices and faces the header declares (0 for a missing element)."""
     vert, face = header.element("vertex"), header.element("face")
     return (vert.count if vert else 0), (face.count if face else 0)
-
-
-def _read_all(path: str) -> bytes:
-    """The whole file (``os`` calls: no buffering, no ``isatty`` probe)."""
-    fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC)
-    try:
-        size = os.fstat(fd).st_size
-        data = os.read(fd, size + 1)
-        while len(data) > size:  # it grew: read on to the end, as read() does
-            more = os.read(fd, 1 << 20)
-            if not more:
-                break
-            data += more
-        return data
-    finally:
-        os.close(fd)
 
 
 _UNSOUND = frozenset({"SK405", "SK406", "SK407", "SK408", "SK410"})

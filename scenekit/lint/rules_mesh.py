@@ -20,6 +20,7 @@ from scenekit.lint import meshfiles, slabs
 from scenekit.lint.context import Context, Material, Shape, find_prop
 from scenekit.lint.fixes import DEFAULT_THICKNESS_M, halve_thickness_fix
 from scenekit.lint.meshfiles import MeshInfo, inside
+from scenekit.scene.mitsuba_xml import lookat_4x4, rotation_3x3
 
 __all__ = ["check", "inside"]
 
@@ -119,10 +120,7 @@ def _to_world(ctx: Context, shape: etree._Element) -> npt.NDArray[np.float64] | 
                 norm = float(np.linalg.norm(axis))
                 if norm == 0:
                     raise _Unreadable
-                x, y, z = axis / norm
-                c, s = math.cos(angle), math.sin(angle)
-                k = np.array([[0, -z, y], [z, 0, -x], [-y, x, 0]])
-                step[:3, :3] = c * np.eye(3) + s * k + (1 - c) * np.outer([x, y, z], [x, y, z])
+                step[:3, :3] = rotation_3x3(axis / norm, angle)
             elif op.tag == "matrix":
                 v = _floats(ctx, op, "value")
                 if len(v) == 16:
@@ -141,8 +139,7 @@ def _to_world(ctx: Context, shape: etree._Element) -> npt.NDArray[np.float64] | 
                     raise _Unreadable
                 d /= np.linalg.norm(d)
                 left /= np.linalg.norm(left)
-                step[:3, 0], step[:3, 1], step[:3, 2] = left, np.cross(d, left), d
-                step[:3, 3] = origin
+                step = lookat_4x4(origin, d, left)
             else:
                 raise _Unreadable
             m = step @ m

@@ -37,6 +37,7 @@ __all__ = [
     "ItuTable",
     "load_itu_table",
     "sionna_frequency_ghz",
+    "table_rows",
 ]
 
 DEFAULT_FREQUENCY_HZ: float = 3.5e9
@@ -391,6 +392,26 @@ class ItuTable:
             if interior is not None:
                 out.append(interior)
         return out
+
+
+def table_rows(table: ItuTable, frequency_hz: float | None = None) -> list[dict[str, object]]:
+    """One row a material, in table order, for ``scenekit materials table``: ``material`` and
+    ``bands`` (merged valid ranges for humans) and, with ``frequency_hz`` [Hz], ``defined``
+    (whether Sionna accepts it there), ``relative_permittivity`` and ``conductivity_s_per_m``
+    [S/m] (both None where the ITU fit has no band)."""
+    rows: list[dict[str, object]] = []
+    for name in table.names():
+        mat = table.get(name)
+        row: dict[str, object] = {"material": name, "bands": mat.describe_bands()}
+        if frequency_hz is not None:
+            band = mat.band_at(frequency_hz)
+            if band is None:
+                row.update(defined=False, relative_permittivity=None, conductivity_s_per_m=None)
+            else:
+                eps, sigma = band.evaluate(frequency_hz)
+                row.update(defined=True, relative_permittivity=eps, conductivity_s_per_m=sigma)
+        rows.append(row)
+    return rows
 
 
 # -- loading --------------------------------------------------------------------------------

@@ -6,6 +6,7 @@ Each function returns PNG bytes; nothing here imports Sionna.
 from __future__ import annotations
 
 import io
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +38,31 @@ def _spread(n: int, k: int) -> list[int]:
     if n <= k:
         return list(range(n))
     return sorted({round(float(x)) for x in np.linspace(0, n - 1, k)})
+
+
+def _mark_transmitters(
+    ax: Any,
+    tx: Iterable[tuple[str, Sequence[float]]],
+    *,
+    size: float,
+    offset_pt: float,
+    fontsize: float,
+    label_colour: str,
+    zorder: float,
+) -> None:
+    """Draw each ``(name, position [m])`` as a red triangle at its x, y, labelled ``offset_pt``
+    points up and right; the label sits one ``zorder`` above its marker."""
+    for name, p in tx:
+        ax.scatter([p[0]], [p[1]], s=size, marker="^", c="red", edgecolors="white", zorder=zorder)
+        ax.annotate(
+            name,
+            (p[0], p[1]),
+            xytext=(offset_pt, offset_pt),
+            textcoords="offset points",
+            fontsize=fontsize,
+            color=label_colour,
+            zorder=zorder + 1,
+        )
 
 
 def pdp_png(run_dir: Path, n_receivers: int = 4) -> bytes | None:

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from scenekit.report.plots import _plt, _png
+from scenekit.report.plots import _mark_transmitters, _plt, _png
 
 __all__ = ["DYNAMIC_RANGE_DB", "MapFigure", "MapStats", "radio_map_figures"]
 
@@ -131,17 +131,7 @@ def _overlay(
         ax.add_collection(LineCollection(list(segments), colors="black", linewidths=0.5))
     if rx_xy is not None and len(rx_xy):
         ax.scatter(rx_xy[:, 0], rx_xy[:, 1], s=5, c="tab:orange", edgecolors="none", zorder=3)
-    for name, p in tx:
-        ax.scatter([p[0]], [p[1]], s=70, marker="^", c="red", edgecolors="white", zorder=4)
-        ax.annotate(
-            name,
-            (p[0], p[1]),
-            xytext=(4, 4),
-            textcoords="offset points",
-            fontsize=7,
-            color="white",
-            zorder=5,
-        )
+    _mark_transmitters(ax, tx, size=70, offset_pt=4, fontsize=7, label_colour="white", zorder=4)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]", fontsize=8)
     ax.set_ylabel("y [m]", fontsize=8)

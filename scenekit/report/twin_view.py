@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from scenekit.report.plots import _plt, _png, _spread
+from scenekit.report.plots import _mark_transmitters, _plt, _png, _spread
 
 __all__ = [
     "CUTAWAY_AZIMUTH_DEG",
@@ -534,17 +534,15 @@ def top_view_png(
                 edgecolors="k",
                 zorder=6,
             )
-        for name, p in sorted(paths.tx.items()):
-            ax.scatter([p[0]], [p[1]], s=90, marker="^", c="red", edgecolors="white", zorder=7)
-            ax.annotate(
-                name,
-                (p[0], p[1]),
-                xytext=(5, 5),
-                textcoords="offset points",
-                fontsize=8,
-                color="darkred",
-                zorder=8,
-            )
+        _mark_transmitters(
+            ax,
+            sorted(paths.tx.items()),
+            size=90,
+            offset_pt=5,
+            fontsize=8,
+            label_colour="darkred",
+            zorder=7,
+        )
         ax.autoscale_view()
         ax.set_aspect("equal")
         ax.set_xlabel("x [m]")

@@ -32,7 +32,7 @@ import numpy as np
 import numpy.typing as npt
 
 from scenekit._version import __version__
-from scenekit.atomic import write_text_atomic
+from scenekit.atomic import check_resumable, write_text_atomic
 from scenekit.dataset.h5 import Field, atomic_h5, file_sha256, set_attrs, write_fields
 from scenekit.dataset.layout import CHANNELS, IMAGES_DIR, SHARD_DIR, shard_name
 from scenekit.dataset.manifest import MANIFEST, SCHEMA_VERSION, write_manifest
@@ -121,13 +121,12 @@ def _prepare_run_dir(out: Path, ident: dict[str, Any], resume: bool, overwrite: 
                     f"{out} exists but is not a scenekit run (no {RUN_JSON}); cannot resume",
                     hint="choose another -o",
                 )
-            old = json.loads(run_json.read_text(encoding="utf-8"))
-            diff = [k for k in ident if old.get(k) != ident[k]]
-            if diff:
-                raise OutputExistsError(
-                    f"cannot resume {out}: {', '.join(diff)} changed since it was started",
-                    hint="rerun with the same config and scene, or use --overwrite",
-                )
+            check_resumable(
+                out,
+                run_json,
+                ident,
+                hint="rerun with the same config and scene, or use --overwrite",
+            )
         elif overwrite:
             if not run_json.is_file():
                 raise OutputExistsError(

@@ -167,6 +167,32 @@ def legacy_itu_type(bsdf_id: str) -> str | None:
     return None
 
 
+def rotation_3x3(axis: npt.NDArray[np.float64], angle_rad: float) -> Matrix:
+    """Mitsuba's ``<rotate>``: the rotation by ``angle_rad`` [rad] about the unit vector
+    ``axis`` (Rodrigues' formula), as a 3x3 matrix."""
+    x, y, z = axis
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    k = np.array([[0, -z, y], [z, 0, -x], [-y, x, 0]])
+    rot: Matrix = c * np.eye(3) + s * k + (1 - c) * np.outer([x, y, z], [x, y, z])
+    return rot
+
+
+def lookat_4x4(
+    origin: npt.NDArray[np.float64], forward: npt.NDArray[np.float64], left: npt.NDArray[np.float64]
+) -> Matrix:
+    """Mitsuba's ``<lookat>`` frame from ``origin`` [m] and the unit view direction
+    ``forward`` and unit ``left`` (``up x forward``, normalised): columns left, up, forward,
+    origin."""
+    step = np.eye(4)
+    step[:3, 0], step[:3, 1], step[:3, 2], step[:3, 3] = (
+        left,
+        np.cross(forward, left),
+        forward,
+        origin,
+    )
+    return step
+
+
 class _Reader:
     def __init__(self, path: Path, params: Mapping[str, str], copy_external: bool) -> None:
         self.path = path
@@ -414,10 +440,7 @@ class _Reader:
                     n = float(np.linalg.norm(axis))
                 if not 0 < n < math.inf:
                     raise self.err(SceneFormatError, "rotate axis is zero (or overflows)", op)
-                x, y, z = axis / n
-                c, s = math.cos(angle), math.sin(angle)
-                k = np.array([[0, -z, y], [z, 0, -x], [-y, x, 0]])
-                step[:3, :3] = c * np.eye(3) + s * k + (1 - c) * np.outer([x, y, z], [x, y, z])
+                step[:3, :3] = rotation_3x3(axis / n, angle)
             elif op.tag == "matrix":
                 v = self.vector(op)
                 if len(v) == 9:
@@ -463,9 +486,7 @@ class _Reader:
                 hint='give an up="x y z" that is not along target - origin',
             )
         left /= ln
-        step = np.eye(4)
-        step[:3, 0], step[:3, 1], step[:3, 2], step[:3, 3] = left, np.cross(d, left), d, origin
-        return step
+        return lookat_4x4(origin, d, left)
 
     # -- shapes -------------------------------------------------------------------------
     def shape(self, elem: etree._Element, index: int) -> XmlShape:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -85,21 +86,44 @@ HEAD_CHUNK = 4096
 """What :func:`read_head` reads first: every usual header fits."""
 
 
+def _read(path: str, first: int | None, more: Callable[[bytes, int], int]) -> bytes:
+    """``path`` read with bare ``os`` calls (no buffering, no ``isatty`` probe): ``first``
+    bytes (None: its size when opened + 1), then ``more(data, size)`` bytes at a time while
+    that is positive and the file has more (``size`` [bytes]: -1 unless ``first`` is None)."""
+    fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC)
+    try:
+        size = os.fstat(fd).st_size if first is None else -1
+        data = os.read(fd, size + 1 if first is None else first)
+        while (n := more(data, size)) > 0:
+            chunk = os.read(fd, n)
+            if not chunk:
+                break
+            data += chunk
+        return data
+    finally:
+        os.close(fd)
+
+
+def _head_wanted(data: bytes, _size: int) -> int:
+    if data and len(data) < MAX_HEADER and b"end_header" not in data:
+        return MAX_HEADER - len(data)
+    return 0
+
+
 def read_head(path: str) -> bytes:
     """The start of a file, for :func:`read_header` alone: what ``read(MAX_HEADER)`` gives,
     or just the first ``HEAD_CHUNK`` bytes when ``end_header`` is in them (one small read;
     :attr:`Header.size` may then stop short, so the body needs the whole file)."""
-    fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC)
-    try:
-        data = os.read(fd, HEAD_CHUNK)
-        while data and len(data) < MAX_HEADER and b"end_header" not in data:
-            more = os.read(fd, MAX_HEADER - len(data))
-            if not more:
-                break
-            data += more
-        return data
-    finally:
-        os.close(fd)
+    return _read(path, HEAD_CHUNK, _head_wanted)
+
+
+def _rest_wanted(data: bytes, size: int) -> int:
+    return 1 << 20 if len(data) > size else 0  # it grew: read on to the end, as read() does
+
+
+def read_all(path: str) -> bytes:
+    """The whole file, as ``open(path, "rb").read()`` gives it, in as few system calls."""
+    return _read(path, None, _rest_wanted)
 
 
 def read_header(data: bytes) -> Header:

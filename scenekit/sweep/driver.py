@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from scenekit._version import __version__
-from scenekit.atomic import write_text_atomic
+from scenekit.atomic import check_resumable, write_text_atomic
 from scenekit.errors import OutputExistsError, ScenekitError
 from scenekit.rt.config import SimulationConfig
 from scenekit.rt.shards import BASE_BYTES, GIB, shard_memory_bytes
@@ -167,13 +167,12 @@ def _check_out(out: Path, ident: dict[str, Any], resume: bool, overwrite: bool) 
             hint="choose another -o",
         )
     if resume:
-        old = json.loads(marker.read_text(encoding="utf-8"))
-        diff = [k for k in ident if old.get(k) != ident[k]]
-        if diff:
-            raise OutputExistsError(
-                f"cannot resume {out}: {', '.join(diff)} changed since it was started",
-                hint="rerun with the same sweep file and configs, or use --overwrite",
-            )
+        check_resumable(
+            out,
+            marker,
+            ident,
+            hint="rerun with the same sweep file and configs, or use --overwrite",
+        )
         return False
     if overwrite:
         return True
@@ -595,13 +594,21 @@ def run_sweep(
     max_retries: int = 3,
     progress: Progress | None = None,
 ) -> SweepResult:
-    """Run sweep ``spec`` (a ``SWEEP.toml`` path, a mapping with its keys, or a
-    :class:`SweepSpec`) into sweep dir ``out``; see :mod:`scenekit.sweep`.
+    """Run the sweep ``spec`` (``SWEEP.toml``, a mapping with its keys, or a :class:`SweepSpec`)
+    into ``out``: one run dir per scene x placement x config, ``sweep_summary.json`` and,
+    last, ``sweep_manifest.csv``. This is ``scenekit.sweep(...)`` (see :mod:`scenekit.sweep`).
 
-    ``executor`` may also be an :class:`~scenekit.sweep.executors.Executor` the caller
-    made (``make_executor``) and keeps: it is started if needed and left running, so
-    several sweeps share warm workers (``jobs``, ``threads``, ``address``, ``max_retries``
-    are then the executor's)."""
+    ``executor`` is ``"local"`` (``jobs`` processes, default one per CPU) or ``"ray"``
+    (``address`` joins a cluster, e.g. ``"auto"``; else a local runtime with ``jobs`` CPUs),
+    or an :class:`~scenekit.sweep.executors.Executor` the caller made (``make_executor``)
+    and keeps: it is started if needed and left running, so several sweeps share warm
+    workers (``jobs``, ``threads``, ``address``, ``max_retries`` are then the executor's).
+    Each job runs ``threads`` Dr.Jit threads. A worker that dies mid-task is retried up to
+    ``max_retries`` times; a failing cell is recorded and the others go on. ``resume`` keeps
+    every complete cell and shard of an earlier run into ``out``; ``overwrite`` replaces
+    it. ``progress`` gets a :class:`SweepProgress` after each event.
+    Raises :class:`~scenekit.errors.ScenekitError` subclasses for bad input.
+    """
     t0 = time.perf_counter()
     if isinstance(spec, SweepSpec):
         sweep = spec.resolved(Path.cwd())
