@@ -51,9 +51,11 @@ __all__ = [
     "PoseSeries",
     "Scan",
     "ScanRecord",
+    "check_increasing",
     "read_bundle",
     "read_cloud",
     "read_pose_csv",
+    "read_text",
     "write_bundle",
     "write_cloud",
 ]
@@ -129,15 +131,21 @@ class Scan:
 
 
 @dataclass
-class PoseSeries:
-    """Timestamped poses: ``t`` [s] (N,), ``xyz`` [m] (N,3), ``quat_xyzw`` (N,4)."""
+class _Samples:
+    """Samples at times ``t`` [s] (N,); ``len`` is N."""
 
     t: F64
-    xyz: F64
-    quat_xyzw: F64
 
     def __len__(self) -> int:
         return int(self.t.shape[0])
+
+
+@dataclass
+class PoseSeries(_Samples):
+    """Timestamped poses: ``t`` [s] (N,), ``xyz`` [m] (N,3), ``quat_xyzw`` (N,4)."""
+
+    xyz: F64
+    quat_xyzw: F64
 
     def matrices(self) -> npt.NDArray[np.float64]:
         """(N,4,4) homogeneous base -> world matrices."""
@@ -150,15 +158,12 @@ class PoseSeries:
 
 
 @dataclass
-class ImuData:
-    """IMU samples in the IMU frame: ``gyro`` [rad/s] (N,3), ``accel`` specific force [m/s^2]."""
+class ImuData(_Samples):
+    """IMU samples in the IMU frame at ``t`` [s]: ``gyro`` [rad/s] (N,3), ``accel`` specific
+    force [m/s^2]."""
 
-    t: F64
     gyro: F64
     accel: F64
-
-    def __len__(self) -> int:
-        return int(self.t.shape[0])
 
 
 @dataclass
@@ -398,13 +403,40 @@ def write_cloud(path: Path, scan: Scan, *, dtype: str = "float32") -> None:
 # ---------------------------------------------------------------------------- CSV
 
 
-def _read_csv(path: Path, header: Sequence[str]) -> tuple[list[str], list[tuple[int, list[str]]]]:
+def read_text(path: Path) -> str:
+    """The UTF-8 text of a bundle or importer input file; a :class:`BundleError` when it is
+    missing or not UTF-8."""
     if not path.is_file():
         raise BundleError("file not found", path=path)
     try:
-        text = path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8")
     except UnicodeDecodeError as exc:
         raise BundleError(f"not UTF-8 text: {exc}", path=path) from exc
+
+
+def check_increasing(
+    t: npt.ArrayLike,
+    message: Callable[[int], str],
+    *,
+    path: Path,
+    hint: str,
+    lines: Sequence[int] | None = None,
+) -> None:
+    """Raise a :class:`BundleError` unless ``t`` strictly increases.
+
+    At the first sample ``i`` not above sample ``i - 1`` the error says ``message(i)``, names
+    ``path`` (and ``lines[i]`` when given) and gives ``hint``.
+    """
+    bad = np.nonzero(np.diff(np.asarray(t)) <= 0)[0]
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise BundleError(
+            message(i), path=path, line=None if lines is None else lines[i], hint=hint
+        )
+
+
+def _read_csv(path: Path, header: Sequence[str]) -> tuple[list[str], list[tuple[int, list[str]]]]:
+    text = read_text(path)
     rows = [
         (i + 1, [c.strip() for c in row])
         for i, row in enumerate(csv.reader(io.StringIO(text)))
@@ -426,13 +458,18 @@ def _read_csv(path: Path, header: Sequence[str]) -> tuple[list[str], list[tuple[
     return got, rows[1:]
 
 
+def _check_fields(row: Sequence[str], header: Sequence[str], path: Path, line: int) -> None:
+    """Raise a :class:`BundleError` when a CSV ``row`` has fewer fields than the ``header``."""
+    if len(row) < len(header):
+        raise BundleError(f"expected {len(header)} fields, got {len(row)}", path=path, line=line)
+
+
 def _numeric_table(path: Path, header: Sequence[str]) -> F64:
     got, rows = _read_csv(path, header)
     cols = [got.index(h) for h in header]
     out = np.empty((len(rows), len(header)))
     for r, (line, row) in enumerate(rows):
-        if len(row) < len(got):
-            raise BundleError(f"expected {len(got)} fields, got {len(row)}", path=path, line=line)
+        _check_fields(row, got, path, line)
         for c, col in enumerate(cols):
             try:
                 value = float(row[col])
@@ -443,20 +480,15 @@ def _numeric_table(path: Path, header: Sequence[str]) -> F64:
             if not math.isfinite(value):
                 raise BundleError(f"{header[c]} is {row[col]}", path=path, line=line)
             out[r, c] = value
-    _check_increasing(out[:, 0], path, [line for line, _ in rows])
+    t = out[:, 0]
+    check_increasing(
+        t,
+        lambda i: f"timestamp {t[i]:.9g} does not increase (previous {t[i - 1]:.9g})",
+        path=path,
+        hint="rows must be sorted by strictly increasing time",
+        lines=[line for line, _ in rows],
+    )
     return out
-
-
-def _check_increasing(t: F64, path: Path, lines: Sequence[int], what: str = "timestamp") -> None:
-    bad = np.nonzero(np.diff(t) <= 0)[0]
-    if bad.size:
-        i = int(bad[0]) + 1
-        raise BundleError(
-            f"{what} {t[i]:.9g} does not increase (previous {t[i - 1]:.9g})",
-            path=path,
-            line=lines[i],
-            hint="rows must be sorted by strictly increasing time",
-        )
 
 
 def read_pose_csv(path: Path) -> PoseSeries:
@@ -482,8 +514,7 @@ def _read_scans_csv(root: Path) -> list[ScanRecord]:
     ci, ct, cf = (got.index(h) for h in SCANS_HEADER)
     records: list[ScanRecord] = []
     for line, row in rows:
-        if len(row) < len(got):
-            raise BundleError(f"expected {len(got)} fields, got {len(row)}", path=path, line=line)
+        _check_fields(row, got, path, line)
         try:
             index = int(row[ci])
             stamp = float(row[ct])
@@ -509,16 +540,16 @@ def _read_scans_csv(root: Path) -> list[ScanRecord]:
             )
         records.append(ScanRecord(index=index, timestamp=stamp, file=rel.as_posix()))
     stamps = np.array([r.timestamp for r in records])
-    bad = np.nonzero(np.diff(stamps) <= 0)[0]
-    if bad.size:
-        i = int(bad[0]) + 1
-        raise BundleError(
+    check_increasing(
+        stamps,
+        lambda i: (
             f"scan {records[i].index} timestamp {stamps[i]:.9g} does not increase "
-            f"(scan {records[i - 1].index} is at {stamps[i - 1]:.9g})",
-            path=path,
-            line=rows[i][0],
-            hint="scans must be listed in strictly increasing time",
-        )
+            f"(scan {records[i - 1].index} is at {stamps[i - 1]:.9g})"
+        ),
+        path=path,
+        hint="scans must be listed in strictly increasing time",
+        lines=[line for line, _ in rows],
+    )
     seen: set[int] = set()
     for (line, _), rec in zip(rows, records, strict=True):
         if rec.index in seen:

@@ -354,14 +354,7 @@ class _Lidar:
         rays = cast_rays(
             self.targets, origin, d_world, rng, glass_transmission=cfg.glass_transmission
         )
-        keep, noisy = select_returns(
-            rays,
-            rng,
-            range_noise_m=cfg.range_noise_m,
-            dropout=cfg.dropout,
-            max_range_m=cfg.max_range_m,
-            min_range_m=cfg.min_range_m,
-        )
+        keep, noisy = select_returns(rays, rng, cfg)
         pts = self.dirs[keep] * noisy[keep, None]
         intensity = return_intensity(self.refl, rays, keep, rng)
         ptime = None

@@ -119,13 +119,10 @@ class PoseUKF:
             r = r @ exp_so3((w - bg) * dt)
         total = float(np.sum(dts))
         n = self.noise
-        q = np.zeros(N)
-        q[0:3] = (0.5 * n.accel * total**1.5) ** 2
-        q[3:6] = n.accel**2 * total
-        q[6:9] = n.gyro**2 * total
-        q[9:12] = n.gyro_bias_walk**2 * total
-        q[12:15] = n.accel_bias_walk**2 * total
-        self._recombine(p, v, r, bg, ba, np.diag(q))
+        q = self._process_noise(
+            (0.5 * n.accel * total**1.5) ** 2, n.accel**2 * total, n.gyro**2 * total, total
+        )
+        self._recombine(p, v, r, bg, ba, q)
 
     def predict_gyro_odometry(self, dts: F64, gyro: F64, delta: F64) -> None:
         """Rotation from the gyro (bias-corrected), translation from an odometry increment.
@@ -136,38 +133,45 @@ class PoseUKF:
         in position far more than odometry).
         """
         _, p, _v, r, bg, ba = self._sigma()
-        step = delta[:3, 3]
-        p2 = p + np.einsum("nij,j->ni", r, step)
+        total = float(np.sum(dts))
+        p2, v2, _, var_p, var_v = self._odometry_step(p, r, delta, total)
         for dt, w in zip(dts, gyro, strict=True):
             r = r @ exp_so3((w - bg) * dt)
-        total = float(np.sum(dts))
-        v2 = (p2 - p) / max(total, 1e-6)
-        dist = float(np.linalg.norm(step))
-        n = self.noise
-        q = np.zeros(N)
-        q[0:3] = (n.odom_pos_per_m * dist + 0.002) ** 2
-        q[3:6] = (0.1 + n.odom_pos_per_m * dist / max(total, 1e-6)) ** 2
-        q[6:9] = n.gyro**2 * total
-        q[9:12] = n.gyro_bias_walk**2 * total
-        q[12:15] = n.accel_bias_walk**2 * total
-        self._recombine(p2, v2, r, bg, ba, np.diag(q))
+        q = self._process_noise(var_p, var_v, self.noise.gyro**2 * total, total)
+        self._recombine(p2, v2, r, bg, ba, q)
 
     def predict_odometry(self, delta: F64, dt: float) -> None:
         """Apply an odometry increment ``delta`` (4x4, base frame) over ``dt`` [s]."""
         _, p, _v, r, bg, ba = self._sigma()
+        p2, v2, dist, var_p, var_v = self._odometry_step(p, r, delta, dt)
+        r2 = r @ delta[:3, :3]
+        q = self._process_noise(var_p, var_v, (self.noise.odom_rot_per_m * dist + 0.002) ** 2, dt)
+        self._recombine(p2, v2, r2, bg, ba, q)
+
+    def _odometry_step(
+        self, p: F64, r: F64, delta: F64, dt: float
+    ) -> tuple[F64, F64, float, float, float]:
+        """Sigma positions ``p`` moved by the translation of the odometry increment ``delta``
+        (4x4, base frame) in their orientations ``r`` over ``dt`` [s]: the new positions and
+        velocities, the distance [m], and the position [m^2] and velocity [m^2/s^2] variances."""
         step = delta[:3, 3]
         p2 = p + np.einsum("nij,j->ni", r, step)
-        r2 = r @ delta[:3, :3]
         v2 = (p2 - p) / max(dt, 1e-6)
         dist = float(np.linalg.norm(step))
+        per_m = self.noise.odom_pos_per_m
+        return p2, v2, dist, (per_m * dist + 0.002) ** 2, (0.1 + per_m * dist / max(dt, 1e-6)) ** 2
+
+    def _process_noise(self, var_p: float, var_v: float, var_r: float, dt: float) -> F64:
+        """Diagonal process noise: position, velocity and rotation variances, then the gyro and
+        accelerometer bias random walks over ``dt`` [s]."""
         n = self.noise
         q = np.zeros(N)
-        q[0:3] = (n.odom_pos_per_m * dist + 0.002) ** 2
-        q[3:6] = (0.1 + n.odom_pos_per_m * dist / max(dt, 1e-6)) ** 2
-        q[6:9] = (n.odom_rot_per_m * dist + 0.002) ** 2
+        q[0:3] = var_p
+        q[3:6] = var_v
+        q[6:9] = var_r
         q[9:12] = n.gyro_bias_walk**2 * dt
         q[12:15] = n.accel_bias_walk**2 * dt
-        self._recombine(p2, v2, r2, bg, ba, np.diag(q))
+        return np.diag(q)
 
     # ----------------------------------------------------------------- update
     def update_pose(self, p_meas: F64, r_meas: F64, sigma_pos: float, sigma_rot: float) -> F64:

@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -37,6 +37,7 @@ __all__ = [
     "LidarScan",
     "LidarTargets",
     "RayCast",
+    "ReturnModel",
     "beam_directions",
     "beam_pattern",
     "cast_rays",
@@ -269,32 +270,44 @@ def cast_rays(
     return RayCast(range_m=dist, target=hit, cosine=cosine)
 
 
+class ReturnModel(Protocol):
+    """What :func:`select_returns` reads from a LiDAR config (:class:`LidarConfig`, the
+    synthetic scanner's ``SimConfig``): ranges [m] and noise."""
+
+    @property
+    def range_noise_m(self) -> float: ...
+    @property
+    def dropout(self) -> float: ...
+    @property
+    def max_range_m(self) -> float: ...
+    @property
+    def min_range_m(self) -> float: ...
+
+
 def select_returns(
     rays: RayCast,
     rng: np.random.Generator,
+    cfg: ReturnModel,
     *,
-    range_noise_m: float,
-    dropout: float,
-    max_range_m: float,
-    min_range_m: float = 0.0,
     min_cosine: float = MIN_COSINE,
 ) -> tuple[npt.NDArray[np.bool_], F64]:
     """The rays that return a point, and every ray's noisy range [m].
 
-    Range noise (1 sigma ``range_noise_m`` [m]) is drawn for every ray, then dropout; a ray
-    returns when it hit something in ``[min_range_m, max_range_m)`` [m], at an incidence
-    cosine above ``min_cosine``, and was not dropped. The others are missing points.
+    Range noise (1 sigma ``cfg.range_noise_m`` [m]) is drawn for every ray, then dropout
+    (``cfg.dropout``); a ray returns when it hit something in ``[cfg.min_range_m,
+    cfg.max_range_m)`` [m], at an incidence cosine above ``min_cosine``, and was not
+    dropped. The others are missing points.
     """
     n = len(rays.range_m)
-    noisy: F64 = rays.range_m + rng.normal(0.0, range_noise_m, n)
+    noisy: F64 = rays.range_m + rng.normal(0.0, cfg.range_noise_m, n)
     keep = (
         (rays.target >= 0)
-        & (rays.range_m < max_range_m)
+        & (rays.range_m < cfg.max_range_m)
         & (rays.cosine > min_cosine)
-        & (rng.random(n) >= dropout)
+        & (rng.random(n) >= cfg.dropout)
     )
-    if min_range_m > 0:
-        keep &= rays.range_m >= min_range_m
+    if cfg.min_range_m > 0:
+        keep &= rays.range_m >= cfg.min_range_m
     return keep, noisy
 
 
@@ -331,14 +344,7 @@ def scan(
         glass_transmission=cfg.glass_transmission,
         boxes=boxes,
     )
-    keep, noisy = select_returns(
-        rays,
-        rng,
-        range_noise_m=cfg.range_noise_m,
-        dropout=cfg.dropout,
-        max_range_m=cfg.max_range_m,
-        min_range_m=cfg.min_range_m,
-    )
+    keep, noisy = select_returns(rays, rng, cfg)
     r = noisy[keep]
     pts = origin[None, :] + dirs[keep] * r[:, None]
     return LidarScan(

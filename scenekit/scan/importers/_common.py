@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from scenekit.scan.bundle import BundleError, PoseSeries, Scan
+from scenekit.scan import bundle
+from scenekit.scan.bundle import BundleError, PoseSeries, Scan, write_bundle
+from scenekit.scan.importers.report import ImportReport
 
 F32 = npt.NDArray[np.float32]
 F64 = npt.NDArray[np.float64]
@@ -70,12 +73,47 @@ def poses_from_matrices(t: F64, mats: F64) -> PoseSeries:
 
 
 def check_increasing(t: F64, path: Path, what: str = "timestamp") -> None:
-    """Raise a :class:`BundleError` unless ``t`` [s] strictly increases."""
-    bad = np.nonzero(np.diff(t) <= 0)[0]
-    if bad.size:
-        i = int(bad[0]) + 1
-        raise BundleError(
-            f"{what} {t[i]:.9g} of scan {i} does not increase (scan {i - 1} is at {t[i - 1]:.9g})",
-            path=path,
-            hint="scan times must strictly increase",
-        )
+    """Raise a :class:`BundleError` unless the scan times ``t`` [s] strictly increase."""
+    bundle.check_increasing(
+        t,
+        lambda i: (
+            f"{what} {t[i]:.9g} of scan {i} does not increase (scan {i - 1} is at {t[i - 1]:.9g})"
+        ),
+        path=path,
+        hint="scan times must strictly increase",
+    )
+
+
+def write_import(
+    out: Path,
+    scans: list[tuple[float, Scan]],
+    odometry: PoseSeries,
+    *,
+    source: str,
+    notes: list[str],
+    sensor: dict[str, Any],
+    generator: str,
+    overwrite: bool,
+    capture: str | None = None,
+    georeference: dict[str, Any] | None = None,
+) -> ImportReport:
+    """Write the imported ``scans`` (time [s], cloud) and ``odometry`` as the bundle ``out``
+    (:func:`~scenekit.scan.bundle.write_bundle`) and report them: ``source``, ``notes``,
+    the scans and points written, the time span of ``odometry`` [s]."""
+    write_bundle(
+        out,
+        scans,
+        odometry,
+        sensor=sensor,
+        overwrite=overwrite,
+        generator=generator,
+        capture=capture,
+        georeference=georeference,
+    )
+    return ImportReport(
+        source=source,
+        scans=len(scans),
+        points=sum(int(sc.points.shape[0]) for _, sc in scans),
+        time_span_s=float(odometry.t[-1] - odometry.t[0]),
+        notes=notes,
+    )

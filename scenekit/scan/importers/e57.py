@@ -38,8 +38,14 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from scenekit.scan.bundle import BundleError, Scan, write_bundle
-from scenekit.scan.importers._common import F64, check_increasing, make_scan, poses_from_matrices
+from scenekit.scan.bundle import BundleError, Scan
+from scenekit.scan.importers._common import (
+    F64,
+    check_increasing,
+    make_scan,
+    poses_from_matrices,
+    write_import,
+)
 from scenekit.scan.importers.report import ImportReport
 
 __all__ = ["E57Scan", "import_e57", "quiet_stderr", "read_e57", "spherical_to_cartesian"]
@@ -393,19 +399,14 @@ def import_e57(
         )
     notes.append("odometry = E57 registration poses (scan -> world); capture = terrestrial_scanner")
     odometry = poses_from_matrices(t, np.stack([s.pose for s in e57_scans]))
-    write_bundle(
+    return write_import(
         out,
         scans,
         odometry,
-        sensor={"type": "terrestrial_laser_scanner", "source_format": "e57"},
-        overwrite=overwrite,
-        generator=f"scenekit import e57 {src.name}",
-        capture="terrestrial_scanner",
-    )
-    return ImportReport(
         source=str(src),
-        scans=len(scans),
-        points=sum(int(sc.points.shape[0]) for _, sc in scans),
-        time_span_s=float(t[-1] - t[0]),
         notes=notes,
+        sensor={"type": "terrestrial_laser_scanner", "source_format": "e57"},
+        generator=f"scenekit import e57 {src.name}",
+        overwrite=overwrite,
+        capture="terrestrial_scanner",
     )

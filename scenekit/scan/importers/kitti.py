@@ -18,8 +18,14 @@ from pathlib import Path
 
 import numpy as np
 
-from scenekit.scan.bundle import BundleError, Scan, write_bundle
-from scenekit.scan.importers._common import F64, check_increasing, make_scan, poses_from_matrices
+from scenekit.scan.bundle import BundleError, Scan, read_text
+from scenekit.scan.importers._common import (
+    F64,
+    check_increasing,
+    make_scan,
+    poses_from_matrices,
+    write_import,
+)
 from scenekit.scan.importers.report import ImportReport
 
 __all__ = ["import_kitti", "lidar_poses", "read_calib_tr", "read_kitti_bin", "read_poses_txt"]
@@ -40,13 +46,7 @@ def _numbers(path: Path, line_no: int, text: str, count: int) -> F64:
 
 
 def _lines(path: Path) -> list[tuple[int, str]]:
-    if not path.is_file():
-        raise BundleError("file not found", path=path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise BundleError(f"not a text file: {exc}", path=path) from exc
-    rows = [(i + 1, ln) for i, ln in enumerate(text.splitlines()) if ln.strip()]
+    rows = [(i + 1, ln) for i, ln in enumerate(read_text(path).splitlines()) if ln.strip()]
     if not rows:
         raise BundleError("empty file", path=path)
     return rows
@@ -168,18 +168,13 @@ def import_kitti(
         )
     t = t_all[keep]
     odometry = poses_from_matrices(t, mats[keep])
-    write_bundle(
+    return write_import(
         out,
         scans,
         odometry,
-        sensor={"type": "spinning_lidar", "source_format": "kitti"},
-        overwrite=overwrite,
-        generator=f"scenekit import kitti {seq.name}",
-    )
-    return ImportReport(
         source=str(seq),
-        scans=len(scans),
-        points=sum(int(sc.points.shape[0]) for _, sc in scans),
-        time_span_s=float(t[-1] - t[0]),
         notes=notes,
+        sensor={"type": "spinning_lidar", "source_format": "kitti"},
+        generator=f"scenekit import kitti {seq.name}",
+        overwrite=overwrite,
     )

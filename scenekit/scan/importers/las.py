@@ -38,8 +38,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-from scenekit.scan.bundle import BundleError, PoseSeries, Scan, write_bundle
-from scenekit.scan.importers._common import F64, make_scan
+from scenekit.scan.bundle import BundleError, PoseSeries, Scan
+from scenekit.scan.importers._common import F64, make_scan, write_import
 from scenekit.scan.importers.report import ImportReport
 
 __all__ = ["LasCloud", "import_las", "read_las", "read_las_cloud"]
@@ -370,24 +370,19 @@ def import_las(
         "source_units_m": [clouds[0].horizontal_unit_m, clouds[0].vertical_unit_m],
         "world_origin_m": [float(v) for v in world],
     }
-    write_bundle(
+    return write_import(
         out,
         scans,
         odometry,
+        source=", ".join(str(p) for p in paths),
+        notes=notes,
         sensor={
             "type": "registered_point_cloud",
             "source_format": "las",
             "world_origin_m": [float(v) for v in world],
         },
-        overwrite=overwrite,
         generator=f"scenekit import las ({n} files)",
+        overwrite=overwrite,
         capture=kind,
         georeference=georef,
-    )
-    return ImportReport(
-        source=", ".join(str(p) for p in paths),
-        scans=n,
-        points=sum(int(sc.points.shape[0]) for _, sc in scans),
-        time_span_s=float(t[-1] - t[0]),
-        notes=notes,
     )

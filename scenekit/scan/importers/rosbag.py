@@ -34,7 +34,15 @@ import numpy as np
 import numpy.typing as npt
 
 from scenekit.errors import BackendError
-from scenekit.scan.bundle import BundleError, Extrinsics, ImuData, PoseSeries, Scan, write_bundle
+from scenekit.scan.bundle import (
+    BundleError,
+    Extrinsics,
+    ImuData,
+    PoseSeries,
+    Scan,
+    check_increasing,
+    write_bundle,
+)
 from scenekit.scan.importers.report import ImportReport
 
 __all__ = ["RosbagImportReport", "decode_pointcloud2", "import_rosbag"]
@@ -203,15 +211,15 @@ def _pick_topic(
 
 def _check_increasing(t_ns: Sequence[int], topic: str, src: Path) -> None:
     arr = np.asarray(t_ns, dtype=np.int64)
-    bad = np.nonzero(np.diff(arr) <= 0)[0]
-    if bad.size:
-        i = int(bad[0]) + 1
-        raise BundleError(
+    check_increasing(
+        arr,
+        lambda i: (
             f"{topic}: message {i} header.stamp {arr[i] * 1e-9:.9f} s does not increase "
-            f"(previous {arr[i - 1] * 1e-9:.9f} s)",
-            path=src,
-            hint="timestamps must be strictly increasing per topic; re-stamp or sort the bag",
-        )
+            f"(previous {arr[i - 1] * 1e-9:.9f} s)"
+        ),
+        path=src,
+        hint="timestamps must be strictly increasing per topic; re-stamp or sort the bag",
+    )
 
 
 def import_rosbag(
