@@ -17,6 +17,8 @@ __all__ = [
     "cloud_metrics",
     "fscore_at",
     "gt_openings",
+    "match_openings",
+    "opening_iou",
     "opening_scores",
     "plot_plan",
     "room_ceiling_errors",
@@ -319,12 +321,35 @@ def found_openings(walls: Iterable[Any], align_t: F64 | None = None) -> list[tup
     return out
 
 
+def opening_iou(truth: F64, found: F64, plane_tol_m: float = 0.3) -> float:
+    """Overlap (intersection over union, 0-1) of two openings (corners (2,3) [m]) in the
+    truth's wall plane; 0 when the found one lies over ``plane_tol_m`` [m] off that plane."""
+    a, b = truth[0], truth[1]
+    d = (b - a)[:2]
+    length = float(np.linalg.norm(d))
+    if length < 1e-9:
+        return 0.0
+    d = d / length
+    n = np.array([-d[1], d[0]])
+    centre = found.mean(axis=0)[:2] - a[:2]
+    if abs(float(centre @ n)) > plane_tol_m:
+        return 0.0
+    fu = sorted(float((c[:2] - a[:2]) @ d) for c in found)
+    fz = sorted(float(c[2]) for c in found)
+    tz = sorted((float(a[2]), float(b[2])))
+    iu = max(0.0, min(length, fu[1]) - max(0.0, fu[0]))
+    iz = max(0.0, min(tz[1], fz[1]) - max(tz[0], fz[0]))
+    inter = iu * iz
+    union = length * (tz[1] - tz[0]) + (fu[1] - fu[0]) * (fz[1] - fz[0]) - inter
+    return inter / union if union > 0 else 0.0
+
+
 def match_openings(
-    truth: list[tuple[str, F64]], found: list[tuple[str, F64]], tol_m: float
+    truth: list[tuple[str, F64]], found: list[tuple[str, F64]], min_iou: float = 0.5
 ) -> list[float | None]:
     """Greedy one-to-one matching, truth in order: per true opening (kind, corners (2,3) [m])
-    the corner error [m] of the closest unused found opening of its kind within ``tol_m``
-    (every corner coordinate), or None."""
+    the worst corner error [m] (any coordinate) of the found opening of its kind that
+    overlaps it most, at ``min_iou`` at least (:func:`opening_iou`), or None."""
     used: set[int] = set()
     out: list[float | None] = []
     for kind, g in truth:
@@ -332,42 +357,48 @@ def match_openings(
         for j, (fk, f) in enumerate(found):
             if j in used or fk != kind:
                 continue
-            e = float(np.abs(np.sort(f, axis=0) - np.sort(g, axis=0)).max())
-            if e <= tol_m and (best is None or e < best[0]):
-                best = (e, j)
-        out.append(None if best is None else best[0])
-        if best is not None:
-            used.add(best[1])
+            iou = opening_iou(g, f)
+            if iou >= min_iou and (best is None or iou > best[0]):
+                best = (iou, j)
+        if best is None:
+            out.append(None)
+            continue
+        f = found[best[1]][1]
+        out.append(float(np.abs(np.sort(f, axis=0) - np.sort(g, axis=0)).max()))
+        used.add(best[1])
     return out
 
 
 def opening_scores(
     building: Mapping[str, Any], found: list[tuple[str, F64]], tol_m: float = 0.1
 ) -> dict[str, Any]:
-    """Per kind (window, door) precision and recall of ``found`` (kind, corners (2,3) [m]).
+    """Per kind (window, door) precision and recall of ``found`` (kind, corners (2,3) [m]),
+    and the share of matched openings with every corner within ``tol_m`` [m].
 
-    A found opening matches a true one of the same kind when every corner coordinate is
-    within ``tol_m`` [m] (as ``reconstruct``'s ``opening_metrics``). Door recall is also
-    given per leaf (open, flush, recessed, glass).
+    A found opening matches a true one of the same kind that it overlaps by half at least
+    (intersection over union in the wall plane, as ``reconstruct``'s ``opening_metrics``);
+    how well its corners sit is ``corners_ok``. Door recall is also given per leaf (open,
+    flush, recessed, glass).
     """
     gt = gt_openings(building)
-    matched = [e is not None for e in match_openings([(k, g) for k, _, g in gt], found, tol_m)]
+    errors = match_openings([(k, g) for k, _, g in gt], found)
     out: dict[str, Any] = {"tolerance_m": tol_m}
     for kind in ("window", "door"):
         n_gt = sum(1 for k, _, _ in gt if k == kind)
         n_found = sum(1 for k, _ in found if k == kind)
-        tp = sum(1 for (k, _, _), m in zip(gt, matched, strict=True) if k == kind and m)
+        errs = [e for (k, _, _), e in zip(gt, errors, strict=True) if k == kind and e is not None]
         out[kind] = {
             "ground_truth": n_gt,
             "found": n_found,
-            "matched": tp,
-            "recall": tp / n_gt if n_gt else None,
-            "precision": tp / n_found if n_found else None,
+            "matched": len(errs),
+            "recall": len(errs) / n_gt if n_gt else None,
+            "precision": len(errs) / n_found if n_found else None,
+            "corners_ok": float(np.mean([e <= tol_m for e in errs])) if errs else None,
         }
     leaves: dict[str, list[bool]] = {}
-    for (k, leaf, _), m in zip(gt, matched, strict=True):
+    for (k, leaf, _), e in zip(gt, errors, strict=True):
         if k == "door":
-            leaves.setdefault(leaf or "closed", []).append(m)
+            leaves.setdefault(leaf or "closed", []).append(e is not None)
     out["door_recall_by_leaf"] = {k: float(np.mean(v)) for k, v in sorted(leaves.items())}
     return out
 

@@ -142,7 +142,8 @@ def check_structure(
     floor = [v for c, v, _ in structure.objects.values() if c == "floor"]
     floor_area = sum(mesh_area(v, f) for c, v, f in structure.objects.values() if c == "floor")
     if floor and len(sensor_path):
-        share = _inside_share(sensor_path[:, :2], floor[0][:4, :2])
+        # a floor under 1 m^2 (one wall's extent: a degenerate quad) covers nothing
+        share = _inside_share(sensor_path[:, :2], floor[0][:4, :2]) if floor_area >= 1.0 else 0.0
         if share < 0.9:
             found.append(
                 (

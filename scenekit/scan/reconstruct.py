@@ -266,15 +266,16 @@ def evaluate(
 def opening_metrics(
     building: dict[str, Any], structure: Structure, align_t: F64, tol_m: float = 0.1
 ) -> dict[str, Any]:
-    """Match found openings to ground-truth ones (same kind, corners within ``tol_m`` [m]).
+    """Match found openings to ground-truth ones (same kind, overlapping by half at least).
 
-    Returns precision, recall and the worst corner error [m] of the matched openings.
+    Returns precision, recall, the worst corner error [m] of the matched openings and the
+    share of them with every corner within ``tol_m`` [m].
     """
     from scenekit.scan.evaluate import found_openings, gt_openings, match_openings
 
     gt = [(kind, corners) for kind, _, corners in gt_openings(building)]
     found = found_openings(structure.walls, align_t)
-    errors = [e for e in match_openings(gt, found, tol_m) if e is not None]
+    errors = [e for e in match_openings(gt, found) if e is not None]
     tp = len(errors)
     return {
         "ground_truth": len(gt),
@@ -283,6 +284,7 @@ def opening_metrics(
         "precision": tp / len(found) if found else 1.0,
         "recall": tp / len(gt) if gt else 1.0,
         "max_extent_error_m": max(errors) if errors else None,
+        "corners_ok": sum(e <= tol_m for e in errors) / tp if tp else None,
         "tolerance_m": tol_m,
     }
 

@@ -157,6 +157,10 @@ def _ransac_planes(
     normals = np.asarray(full.normals)
     cos_ok = np.cos(np.radians(cfg.normal_tol_deg))
     remaining = np.arange(len(points))
+    # inliers of a failed plane seed no more planes but may still join a later one: a level
+    # LiDAR's rings make a "plane" at its own height across every wall, whose normals do not
+    # agree; deleting its inliers took the walls' points in that band with it
+    deferred = np.zeros(0, dtype=np.int64)
     out: list[tuple[F64, float, npt.NDArray[np.int64]]] = []
     failures = 0
     # a few failed rounds (clutter) end the search, unless much of the cloud is still
@@ -166,7 +170,7 @@ def _ransac_planes(
         len(remaining) >= cfg.min_plane_points
         and len(out) < cfg.max_planes
         and failures < cfg.max_plane_failures
-        and (failures < 5 or len(remaining) > rest_needed)
+        and (failures < 5 or len(remaining) + len(deferred) > rest_needed)
     ):
         cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points[remaining]))
         model, inl = ransac_plane(cloud, cfg.ransac_distance_m, cfg.ransac_iterations)
@@ -176,19 +180,31 @@ def _ransac_planes(
         n = n / scale
         # inliers must also agree in normal: a strip of a crossing wall is not this plane
         agree = np.abs(normals[remaining[inl]] @ n) > cos_ok
-        good = inl[agree]
-        if len(good) < cfg.min_plane_points:
+        if int(agree.sum()) < cfg.min_plane_points:
             failures += 1
-            remaining = np.delete(remaining, inl) if len(inl) >= cfg.min_plane_points else remaining
+            if len(inl) >= cfg.min_plane_points:
+                deferred = np.concatenate([deferred, remaining[inl]])
+                remaining = np.delete(remaining, inl)
             continue
-        out.append((n, -d / scale, remaining[good]))
-        remaining = np.delete(remaining, good)
+        pool = np.concatenate([remaining, deferred])
+        near = np.abs(points[pool] @ n + d / scale) <= cfg.ransac_distance_m
+        good = near & (np.abs(normals[pool] @ n) > cos_ok)
+        out.append((n, -d / scale, np.sort(pool[good])))
+        k = len(remaining)
+        remaining, deferred = remaining[~good[:k]], deferred[~good[k:]]
+    remaining = np.sort(np.concatenate([remaining, deferred]))
     if view_origins is not None and cfg.find_far_faces:
         from scenekit.scan.far_faces import far_faces
 
         more, remaining = far_faces(points, normals, remaining, out, view_origins, cfg)
         out += more
     return out
+
+
+# a face this long [m] that rises above _ABOVE_FURNITURE_M [m] over the floor along most of
+# its length is a wall even where no ceiling was seen over it (shelves are 0.8-1.2 m long)
+_LONG_FACE_M = 2.5
+_ABOVE_FURNITURE_M = 2.0
 
 
 def _dominant_yaw(
@@ -752,6 +768,10 @@ def _openings(
             if top_unseen and top - z0 < cfg.door_min_height_m:
                 top = min(z1, z0 + cfg.door_height_m)
             rect = Rect(rect.u0, rect.u1, z0, top)
+        elif top_unseen and rect.z1 < z0 + cfg.door_height_m:
+            # nor a window's head: it lines up with the doors' (the rays that reached the
+            # opening's top saw no wall above it, so the top is higher than they went)
+            rect = Rect(rect.u0, rect.u1, rect.z0, min(z1, z0 + cfg.door_height_m))
         out.append(("door" if is_door else "window", rect))
     return out
 
@@ -1050,13 +1070,20 @@ def extract_structure(
             mid = np.median(face.points[:, :2], axis=0)
             inside = bool(building.contains(mid)[0])
             low = face.z0 <= floor_z + 1.0
-            top = _top_coverage(face, face_cover)
+            wall_like = tall and _top_coverage(face, face_cover) >= cfg.min_top_coverage
+            if not wall_like and face.u1 - face.u0 >= _LONG_FACE_M:
+                # a long face well above furniture height is a wall whose top was seen in
+                # parts only (a tilted LiDAR under a room higher than the lowest ceiling)
+                wall_like = (
+                    face.z1 >= floor_z + _ABOVE_FURNITURE_M + 0.2
+                    and _top_coverage(face, floor_z + _ABOVE_FURNITURE_M) >= cfg.min_top_coverage
+                )
             if face.u1 - face.u0 < cfg.min_wall_length_m or not low:
                 continue
             if not inside:
-                if tall and top >= cfg.min_top_coverage and face.views is not None:
+                if wall_like and face.views is not None:
                     beyond.append((face, idx))
-            elif tall and top >= cfg.min_top_coverage:
+            elif wall_like:
                 faces.append(face)
                 used[idx] = True
             else:
@@ -1076,9 +1103,7 @@ def extract_structure(
         if any(_back_to_back(w, face, cfg) for w in tall_faces):
             faces.append(face)
             used[idx] = True
-    walls = _merge_doorways(_walls_from_faces(faces, cfg), cfg)
-    if ceiling_inferred is not None:
-        walls = _drop_fronts(walls)
+    walls = _drop_fronts(_merge_doorways(_walls_from_faces(faces, cfg), cfg))
     walls = [w for w in walls if w.length() >= cfg.min_wall_length_m]
     _snap_ends(walls, reach=cfg.corner_snap_m)
     walls = [w for w in walls if w.length() >= cfg.min_wall_length_m]  # snapping can shorten

@@ -56,7 +56,7 @@ EMBAG = "embarktrucks/embag test (MIT)"
 CORPUS: dict[str, Case] = {
     # ------------------------------------------------------------------ E57
     "pumpAVisualReferenceImage.e57": Case(
-        PYE57, "MIT", (1, 155201, "terrestrial_scanner"), ("RC003", "RC005", "RC008")
+        PYE57, "MIT", (1, 155201, "terrestrial_scanner"), ("RC003", "RC005")
     ),
     "testWithNormals.e57": Case(PYE57, "MIT", (1, 2, "terrestrial_scanner")),
     "translationWithoutRotation.e57": Case(PYE57, "MIT", (1, 4, "terrestrial_scanner")),
@@ -98,7 +98,7 @@ CORPUS: dict[str, Case] = {
         LASPY,
         "BSD-2-Clause",
         (1, 20000, "airborne"),
-        ("RC003", "RC004", "RC006", "RC010"),
+        ("RC004", "RC009", "RC010"),
         max_points=20000,
     ),
     "laspy_plane.laz": Case(
