@@ -765,8 +765,8 @@ def _openings(
         is_door = on_floor and (rect.z1 - rect.z0 >= cfg.door_min_height_m or top_unseen)
         if is_door:
             top = rect.z1
-            if top_unseen and top - z0 < cfg.door_min_height_m:
-                top = min(z1, z0 + cfg.door_height_m)
+            if top_unseen:  # the rays went no higher, the doorway does
+                top = max(top, min(z1, z0 + cfg.door_height_m))
             rect = Rect(rect.u0, rect.u1, z0, top)
         elif top_unseen and rect.z1 < z0 + cfg.door_height_m:
             # nor a window's head: it lines up with the doors' (the rays that reached the
