@@ -57,6 +57,9 @@ METRICS = (
     ("window_precision", "window precision"),
     ("door_recall", "door recall"),
     ("door_precision", "door precision"),
+    ("window_corners_ok", "window corners within 10 cm"),
+    ("door_corners_ok", "door corners within 10 cm"),
+    ("furniture_ratio", "furniture count twin/truth"),
     ("wall_material", "wall-material agreement"),
     ("pg_rmse_db", "path-gain RMSE [dB]"),
     ("pg_rmse_materials_db", "  materials alone [dB]"),
@@ -180,12 +183,15 @@ def one_run(
     for kind in ("window", "door"):
         row[f"{kind}_recall"] = ops[kind]["recall"]
         row[f"{kind}_precision"] = ops[kind]["precision"]
+        row[f"{kind}_corners_ok"] = ops[kind]["corners_ok"]
     row["door_recall_by_leaf"] = ops["door_recall_by_leaf"]
     row["plausibility"] = sorted({f.code for f in res.plausibility})
     row["furniture"] = (
         sum(1 for c, _, _ in res.structure.objects.values() if c == "furniture"),
         sum(1 for k in make_varied_building(seed).objects if k.startswith("furniture_")),
     )
+    n_twin, n_truth = row["furniture"]
+    row["furniture_ratio"] = n_twin / n_truth if n_truth else None
     twin = work / f"t{seed}_{mount}"
     assign(scene, twin, keep_source=False)
     walls = twin_walls(twin)

@@ -164,13 +164,17 @@ def room_plan(
     *,
     lowest_above_sensor_m: float,
     storey_prior_m: float,
+    vertical_views: F64 | None = None,
     cell_m: float = 0.2,
 ) -> RoomPlan:
     """Segment the plan into rooms and give each its ceiling.
 
     ``floor_xy`` are floor returns (N, 2) [m]; ``walls`` the reconstructed walls; ``axes`` /
     ``rect_lo`` / ``rect_hi`` the building frame and its rectangle; ``horizontal`` the
-    horizontal planes as (z [m], points (M, 3)); ``vertical_points`` wall returns (K, 3);
+    horizontal planes as (z [m], points (M, 3)); ``vertical_points`` wall returns (K, 3),
+    ``vertical_views`` the sensor position that saw each (K, 3): a return counts for the
+    room it lies in only when it was seen from inside that room (a partition's far side,
+    up to a double-height room's ceiling, is no wall top of the corridor's);
     ``sensors`` the sensor positions (S, 3); ``cloud`` every return (N, 3), for ceilings too
     sparse for a plane fit (a double-height room seen from below); ``default_ceiling`` the
     storey-wide estimate
@@ -222,6 +226,9 @@ def room_plan(
     wall_lab, _ = (
         cells_of(vertical_points[:, :2]) if len(vertical_points) else (np.zeros(0, np.int64), None)
     )
+    if vertical_views is not None and len(vertical_points):
+        seen_from, _ = cells_of(vertical_views[:, :2])
+        wall_lab = np.where(seen_from == wall_lab, wall_lab, 0)
     high = cloud[cloud[:, 2] > floor_z + 2.1]
     high_lab = cells_of(high[:, :2])[0] if len(high) else np.zeros(0, np.int64)
     sensor_lab = cells_of(sensors[:, :2])[0] if sensors is not None and len(sensors) else None

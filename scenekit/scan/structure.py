@@ -518,6 +518,15 @@ def _back_to_back(a: _Face, b: _Face, cfg: StructureConfig) -> bool:
     return 0.02 < sep < cfg.max_wall_thickness_m and overlap > 0.2
 
 
+def _continues(a: _Face, b: _Face, cfg: StructureConfig) -> bool:
+    """Whether ``b`` lies in ``a``'s plane (same facing, within ``merge_offset_m``) and in
+    line with it, at most ``doorway_max_width_m`` [m] beyond either end."""
+    if float(a.normal @ b.normal) < 0.98 or abs(a.offset - b.offset) >= cfg.merge_offset_m:
+        return False
+    gap = max(b.u0 - a.u1, a.u0 - b.u1)
+    return gap <= cfg.doorway_max_width_m
+
+
 def _walls_from_faces(faces: list[_Face], cfg: StructureConfig) -> list[WallModel]:
     """Group faces into walls (opposite faces a wall thickness apart, or coplanar overlapping).
 
@@ -748,20 +757,30 @@ def _openings(
             lo_z = _halfway(lo_z, hz[m_lo_z], -1, _across(hz, hd, m_lo_z & reveal, t))
             hi_z = _halfway(hi_z, hz[m_hi_z], +1, _across(hz, hd, m_hi_z & reveal, t))
             rect = Rect(float(lo_u), float(hi_u), float(max(lo_z, z0)), float(min(hi_z, z1)))
-        if (
-            rect.u1 - rect.u0 < cfg.opening_min_width_m
-            or rect.z1 - rect.z0 < cfg.opening_min_height_m
-        ):
-            continue
-        # keep a margin from the wall ends (corners are not openings)
-        if rect.u0 < wall.u0 + 0.05 or rect.u1 > wall.u1 - 0.05:
-            continue
-        on_floor = rect.z0 <= z0 + cfg.door_max_sill_m
+        else:  # no passing returns (open land behind): snap the cell edges onto a reveal
+            rows = (hz > rect.z0) & (hz < rect.z1)
+            inset = 0.1 * (rect.u1 - rect.u0)
+            cols = (hu > rect.u0 + inset) & (hu < rect.u1 - inset)
+            t = wall.thickness
+            rect = Rect(
+                _onto_reveal(rect.u0, hu, hd, rows & reveal, t, 2 * g),
+                _onto_reveal(rect.u1, hu, hd, rows & reveal, t, 2 * g),
+                max(z0, _onto_reveal(rect.z0, hz, hd, cols & reveal, t, 2 * g)),
+                min(z1, _onto_reveal(rect.z1, hz, hd, cols & reveal, t, 2 * g)),
+            )
         # a level sensor sees a doorway only up to its own visibility, never the lintel: an
         # opening on the floor with no wall return above it is a door of typical height
         inset = 0.1 * (rect.u1 - rect.u0)  # away from the jambs' stray returns
         cols = (hu > rect.u0 + inset) & (hu < rect.u1 - inset)
         top_unseen = int(np.sum(cols & (hz > rect.z1 + 0.05))) < 10
+        # an opening cut off by the top of the sensor's view may show as a thin band only
+        low = rect.z1 - rect.z0 < (2 * g if top_unseen else cfg.opening_min_height_m)
+        if rect.u1 - rect.u0 < cfg.opening_min_width_m or low:
+            continue
+        # keep a margin from the wall ends (corners are not openings)
+        if rect.u0 < wall.u0 + 0.05 or rect.u1 > wall.u1 - 0.05:
+            continue
+        on_floor = rect.z0 <= z0 + cfg.door_max_sill_m
         is_door = on_floor and (rect.z1 - rect.z0 >= cfg.door_min_height_m or top_unseen)
         if is_door:
             top = rect.z1
@@ -843,6 +862,16 @@ def _across(coord: F64, depth: F64, sel: npt.NDArray[np.bool_], thickness: float
         return None
     p10, p90 = np.percentile(depth[sel], [10, 90])
     return coord[sel] if p90 - p10 >= max(0.04, 0.25 * thickness) else None
+
+
+def _onto_reveal(
+    edge: float, coord: F64, depth: F64, sel: npt.NDArray[np.bool_], thickness: float, reach: float
+) -> float:
+    """``edge`` [m] moved onto the reveal (jamb, soffit or sill) within ``reach`` [m] of it:
+    the median ``coord`` of the selected in-slab returns there when they spread across the
+    wall's depth (:func:`_across`); unchanged when there is none."""
+    found = _across(coord, depth, sel & (np.abs(coord - edge) <= reach), thickness)
+    return edge if found is None else float(np.median(found))
 
 
 def _halfway(edge: float, beyond: F64, side: int, reveal: F64 | None = None) -> float:
@@ -1098,12 +1127,16 @@ def extract_structure(
             used[idx] = True
     # a face too low to be a wall on its own is the far side of one (seen from a room only
     # up to the sensor's reach)
+    # or the rest of one, seen lower (furniture or the sensor's reach hid its top): coplanar
+    # with a wall's face, in line with it within a doorway's width
     tall_faces = list(faces)
     for face, idx in short:
-        if any(_back_to_back(w, face, cfg) for w in tall_faces):
+        if any(_back_to_back(w, face, cfg) or _continues(w, face, cfg) for w in tall_faces):
             faces.append(face)
             used[idx] = True
-    walls = _drop_fronts(_merge_doorways(_walls_from_faces(faces, cfg), cfg))
+    walls = _merge_doorways(_walls_from_faces(faces, cfg), cfg)
+    if ceiling_inferred is not None:
+        walls = _drop_fronts(walls)
     walls = [w for w in walls if w.length() >= cfg.min_wall_length_m]
     _snap_ends(walls, reach=cfg.corner_snap_m)
     walls = [w for w in walls if w.length() >= cfg.min_wall_length_m]  # snapping can shorten
@@ -1135,6 +1168,11 @@ def extract_structure(
         (ceiling_z, ceiling_inferred),
         lowest_above_sensor_m=cfg.ceiling_above_sensor_m,
         storey_prior_m=cfg.storey_height_prior_m,
+        vertical_views=(
+            np.concatenate([view_origins[idx] for _, idx in vertical])
+            if vertical and view_origins is not None
+            else None
+        ),
     )
     rooms: list[tuple[str, RoomModel]] = []
     if plan.distinct:  # rooms of their own heights: one ceiling each, walls to the higher
