@@ -686,10 +686,7 @@ def _openings(
     reach = np.zeros((4, 0))  # u min, u max, z min, z max
     if cross.any():
         cu, cz, reach = _slab_reach(ray_origins[cross], cloud[cross], do[cross], dp[cross], wall)
-        iu = np.floor((cu - wall.u0) / g).astype(np.int64)
-        iz = np.floor((cz - z0) / g).astype(np.int64)
-        ok = (iu >= 0) & (iu < nu) & (iz >= 0) & (iz < nz)
-        np.add.at(through, (iu[ok], iz[ok]), 1.0)
+        _vote(through, cu - wall.u0, cz - z0, g)
     if empty is not None and len(empty[0]):
         eo, ep = empty
         edo, edp = eo @ n - d, ep @ n - d
@@ -698,10 +695,7 @@ def _openings(
         ecross = (np.sign(edo) != np.sign(edp)) & (np.abs(edo) > half) & steep
         if ecross.any():
             eu, ez, _ = _slab_reach(eo[ecross], ep[ecross], edo[ecross], edp[ecross], wall)
-            iu = np.floor((eu - wall.u0) / g).astype(np.int64)
-            iz = np.floor((ez - z0) / g).astype(np.int64)
-            ok = (iu >= 0) & (iu < nu) & (iz >= 0) & (iz < nz)
-            np.add.at(through, (iu[ok], iz[ok]), 1.0)
+            _vote(through, eu - wall.u0, ez - z0, g)
             # they vote, but do not place the edges: dropouts make empty rays through solid
             # wall too (placing edges with them, window recall fell 0.2 -> 0 on seed 0)
     on = np.abs(dp) <= half
@@ -711,12 +705,7 @@ def _openings(
     # lintel soffit, sill), which lie on its edges
     hd = dp[on]
     reveal = np.abs(hd) < 0.5 * wall.thickness - 0.03
-    if on.any():
-        x = cloud[on]
-        iu = np.floor((x @ u_axis - wall.u0) / g).astype(np.int64)
-        iz = np.floor((x[:, 2] - z0) / g).astype(np.int64)
-        ok = (iu >= 0) & (iu < nu) & (iz >= 0) & (iz < nz)
-        np.add.at(hit, (iu[ok], iz[ok]), 1.0)
+    _vote(hit, hu - wall.u0, hz - z0, g)
     total = through + hit
     open_ = (total >= 2) & (through >= cfg.opening_min_through * np.maximum(total, 1))
     open_ = ndimage.binary_closing(open_, structure=np.ones((3, 3)), iterations=1)
@@ -793,6 +782,14 @@ def _openings(
             rect = Rect(rect.u0, rect.u1, rect.z0, min(z1, z0 + cfg.door_height_m))
         out.append(("door" if is_door else "window", rect))
     return out
+
+
+def _vote(grid: F64, u: F64, z: F64, cell_m: float) -> None:
+    """Add one to ``grid``'s (u, z) cell of every (``u``, ``z``) [m, from the grid's corner]."""
+    iu = np.floor(u / cell_m).astype(np.int64)
+    iz = np.floor(z / cell_m).astype(np.int64)
+    ok = (iu >= 0) & (iu < grid.shape[0]) & (iz >= 0) & (iz < grid.shape[1])
+    np.add.at(grid, (iu[ok], iz[ok]), 1.0)
 
 
 def _walked_through(
