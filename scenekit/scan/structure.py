@@ -770,6 +770,13 @@ def _openings(
         if rect.u0 < wall.u0 + 0.05 or rect.u1 > wall.u1 - 0.05:
             continue
         on_floor = rect.z0 <= z0 + cfg.door_max_sill_m
+        if on_floor and rect.z1 - rect.z0 < cfg.door_min_height_m:
+            # glass: above a doorway's open lower part, a pane inside the slab returns every
+            # other ray, so the cells there do not read open; the pane's top is the door's
+            pane = cols & reveal & (hz > rect.z1) & (hz < z0 + 2.6)
+            above = cols & (hz > rect.z1) & (hz < z0 + 2.6)
+            if int(pane.sum()) >= 20 and pane.sum() >= 0.6 * above.sum():
+                rect = Rect(rect.u0, rect.u1, rect.z0, float(np.percentile(hz[pane], 98)))
         is_door = on_floor and (rect.z1 - rect.z0 >= cfg.door_min_height_m or top_unseen)
         if is_door:
             top = rect.z1

@@ -25,7 +25,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -435,24 +435,71 @@ def _window_sides(b: Building, sides: dict[str, bool]) -> tuple[int, int]:
     return open_n, facing
 
 
-def make_varied_building(seed: int) -> Building:
-    """One storey of the varied family, drawn from ``seed`` (see the module doc)."""
-    rng = np.random.default_rng([int(seed), 13])
-    bld = _Builder()
-    b = bld.b
-    wing = seed % 4 != 3
-    south = seed % 4 in (1, 3)
-    double = seed % 2 == 0
-    dropped = seed % 4 != 2
-    column_room = seed % 3 != 1
+@dataclass
+class _Storey:
+    """The seed's layout draws, plus the tour and rooms the building parts add to it."""
 
+    seed: int
+    wing: bool  # a rotated wing off the corridor's east end
+    south: bool  # rooms south of the corridor too
+    double: bool  # one double-height north room
+    dropped: bool  # corridor ceiling dropped below the rooms'
+    column_room: bool  # a concrete column in the biggest room
+    cw: float  # corridor width [m]
+    xs: list[float]  # x of the north rooms' partitions, 0 to the corridor length [m]
+    dn: float  # north room depth [m]
+    ds: float  # south room depth [m]
+    t_ext: float  # exterior wall thickness [m]
+    heights: list[float]  # north room ceilings [m]
+    hc: float  # corridor ceiling [m]
+    mat_cn: str  # corridor north wall material
+    t_cn: float  # corridor north wall thickness [m]
+    leaves: list[str]  # closed door leaves still to hand out, in order
+    way: list[XY] = field(default_factory=list)  # the tour [m]
+    detours: list[tuple[float, list[XY]]] = field(default_factory=list)  # (x, into a room)
+    spaces: list[tuple[_Space, bool]] = field(default_factory=list)  # rooms to furnish
+    t_south: float = 0.0  # corridor south wall thickness [m]
+
+    @property
+    def length(self) -> float:
+        """Corridor length along x [m]."""
+        return self.xs[-1]
+
+    @property
+    def n_north(self) -> int:
+        return len(self.heights)
+
+
+@dataclass(frozen=True)
+class _Wing:
+    """The rotated wing's frame and draws: ``u`` along it, ``v`` across [m]."""
+
+    theta: float  # rotation off the main block [rad]
+    u: XY
+    v: XY
+    dw: float  # wing depth (across) [m]
+    q: XY  # the link's end on the corridor axis [m]
+    lws: list[float]  # wing room lengths (along) [m]
+    hw: list[float]  # wing room ceilings [m]
+    t_w: float  # wing wall thickness [m]
+
+    @property
+    def corner(self) -> XY:
+        """The wing's entry wall origin [m]."""
+        return _add(self.q, (-self.dw / 2, self.v))
+
+
+def _draw_storey(rng: np.random.Generator, seed: int) -> _Storey:
+    """The seed's flags and the main block's sizes, heights and corridor wall."""
+    wing = seed % 4 != 3
+    dropped = seed % 4 != 2
+    double = seed % 2 == 0
     cw = _r(rng, 2.1, 2.4) if wing else _r(rng, 1.8, 2.4)
     n_north = int(rng.integers(2, 4))
     widths = [_r(rng, 3.4, 4.6) for _ in range(n_north)]
     xs = [0.0]
     for w in widths:
         xs.append(round(xs[-1] + w, 4))
-    length = xs[-1]
     dn = _r(rng, 4.2, 5.5)
     ds = _r(rng, 3.6, 5.0)
     t_ext = _r(rng, 0.20, 0.30, 0.01)
@@ -463,358 +510,430 @@ def make_varied_building(seed: int) -> Building:
     if double:
         heights[int(rng.integers(n_north))] = _r(rng, 5.2, 6.0)
     mat_cn, t_cn = _partition(rng)
-    leaves = list(DOOR_LEAVES[seed % 3 :] + DOOR_LEAVES[: seed % 3])
+    return _Storey(
+        seed=seed,
+        wing=wing,
+        south=seed % 4 in (1, 3),
+        double=double,
+        dropped=dropped,
+        column_room=seed % 3 != 1,
+        cw=cw,
+        xs=xs,
+        dn=dn,
+        ds=ds,
+        t_ext=t_ext,
+        heights=heights,
+        hc=hc,
+        mat_cn=mat_cn,
+        t_cn=t_cn,
+        leaves=list(DOOR_LEAVES[seed % 3 :] + DOOR_LEAVES[: seed % 3]),
+    )
 
-    # corridor
-    corridor = _Space("corridor", (0.0, 0.0), (1.0, 0.0), length, cw, hc)
-    bld.room("corridor", "corridor", corridor.polygon(), hc)
-    way: list[XY] = [(0.8, cw / 2)]
-    detours: list[tuple[float, list[XY]]] = []
-    spaces: list[tuple[_Space, bool]] = []
 
-    # north rooms
-    for i in range(n_north):
-        x0, x1 = xs[i], xs[i + 1]
-        w = x1 - x0
-        room = _Space(f"room_n{i}", (x0, cw), (1.0, 0.0), w, dn, heights[i])
-        kind = "double" if heights[i] >= 5.0 else "room"
-        bld.room(room.name, kind, room.polygon(), heights[i])
-        door_w = _r(rng, 0.9, 1.0)
-        du = _r(rng, 0.75 + door_w / 2, w - 0.75 - door_w / 2)
-        ends = (t_ext / 2 if i == 0 else 0.0, t_ext / 2 if i == n_north - 1 else 0.0)
-        bld.wall(
-            (x0, cw),
-            (1.0, 0.0),
-            w,
-            t_cn,
-            False,
-            mat_cn,
-            max(hc, heights[i]),
-            [_door(du, door_w, "open")],
-            ends,
-        )
-        bld.wall(
-            (x0, cw + dn),
-            (1.0, 0.0),
-            w,
-            t_ext,
-            True,
-            "concrete",
-            heights[i],
-            _windows(rng, w, heights[i], 1 + int(w > 3.8), tall=kind == "double"),
-            ends,
-        )
-        xd = x0 + du
-        detours.append(
-            (xd, [(xd, cw / 2), (xd, cw + 0.9), room.centre, (xd, cw + 0.9), (xd, cw / 2)])
-        )
-        spaces.append((room, False))
-    for i in range(1, n_north):
+def _corridor(bld: _Builder, st: _Storey) -> None:
+    """The corridor's slabs; the tour starts at its west end."""
+    corridor = _Space("corridor", (0.0, 0.0), (1.0, 0.0), st.length, st.cw, st.hc)
+    bld.room("corridor", "corridor", corridor.polygon(), st.hc)
+    st.way.append((0.8, st.cw / 2))
+
+
+def _north_room(bld: _Builder, rng: np.random.Generator, st: _Storey, i: int) -> None:
+    """North room ``i``: slabs, its corridor wall (open doorway), its exterior wall (windows)."""
+    x0, x1 = st.xs[i], st.xs[i + 1]
+    w = x1 - x0
+    cw, h = st.cw, st.heights[i]
+    room = _Space(f"room_n{i}", (x0, cw), (1.0, 0.0), w, st.dn, h)
+    kind = "double" if h >= 5.0 else "room"
+    bld.room(room.name, kind, room.polygon(), h)
+    door_w = _r(rng, 0.9, 1.0)
+    du = _r(rng, 0.75 + door_w / 2, w - 0.75 - door_w / 2)
+    ends = (st.t_ext / 2 if i == 0 else 0.0, st.t_ext / 2 if i == st.n_north - 1 else 0.0)
+    bld.wall(
+        (x0, cw),
+        (1.0, 0.0),
+        w,
+        st.t_cn,
+        False,
+        st.mat_cn,
+        max(st.hc, h),
+        [_door(du, door_w, "open")],
+        ends,
+    )
+    bld.wall(
+        (x0, cw + st.dn),
+        (1.0, 0.0),
+        w,
+        st.t_ext,
+        True,
+        "concrete",
+        h,
+        _windows(rng, w, h, 1 + int(w > 3.8), tall=kind == "double"),
+        ends,
+    )
+    xd = x0 + du
+    st.detours.append(
+        (xd, [(xd, cw / 2), (xd, cw + 0.9), room.centre, (xd, cw + 0.9), (xd, cw / 2)])
+    )
+    st.spaces.append((room, False))
+
+
+def _north_partitions(bld: _Builder, rng: np.random.Generator, st: _Storey) -> None:
+    """The walls between north rooms, most with a closed (or glass) door."""
+    for i in range(1, st.n_north):
         mat, t = _partition(rng)
         ops = []
         if rng.random() < 0.8 or i == 1:
             ops.append(
                 _door(
-                    _r(rng, 1.3, dn - 1.3),
+                    _r(rng, 1.3, st.dn - 1.3),
                     _r(rng, 0.85, 0.95),
-                    leaves.pop(0) if leaves else "flush",
+                    st.leaves.pop(0) if st.leaves else "flush",
                 )
             )
         bld.wall(
-            (xs[i], cw),
+            (st.xs[i], st.cw),
             (0.0, 1.0),
-            dn,
+            st.dn,
             t,
             False,
             mat,
-            max(heights[i - 1], heights[i]),
+            max(st.heights[i - 1], st.heights[i]),
             ops,
-            (t_cn / 2, t_ext / 2),
+            (st.t_cn / 2, st.t_ext / 2),
         )
 
-    # south side: rooms or an exterior corridor wall
-    if south:
-        n_south = int(rng.integers(1, 3))
-        cuts = [0.0, round(length * float(rng.uniform(0.4, 0.6)), 2), length][
-            :: 1 if n_south == 2 else 2
-        ]
-        mat_cs, t_cs = _partition(rng)
-        hs = [_r(rng, 2.7, 3.6) for _ in range(n_south)]
-        for j in range(n_south):
-            x0, x1 = cuts[j], cuts[j + 1]
-            w = x1 - x0
-            room = _Space(
-                f"room_s{j}",
-                (x0, -ds),
-                (1.0, 0.0),
-                w,
-                ds,
-                max(hs[j], hc + 0.3) if dropped else hs[j],
-            )
-            bld.room(room.name, "room", room.polygon(), room.h)
-            door_w = _r(rng, 0.9, 1.0)
-            du = _r(rng, 0.75 + door_w / 2, w - 0.75 - door_w / 2)
-            ends = (t_ext / 2 if j == 0 else 0.0, t_ext / 2 if j == n_south - 1 else 0.0)
-            bld.wall(
-                (x0, 0.0),
-                (1.0, 0.0),
-                w,
-                t_cs,
-                False,
-                mat_cs,
-                max(hc, room.h),
-                [_door(du, door_w, "open")],
-                ends,
-            )
-            bld.wall(
-                (x0, -ds),
-                (1.0, 0.0),
-                w,
-                t_ext,
-                True,
-                "concrete",
-                room.h,
-                _windows(rng, w, room.h, 1 + int(w > 4.5)),
-                ends,
-            )
-            xd = x0 + du
-            detours.append((xd, [(xd, cw / 2), (xd, -0.9), room.centre, (xd, -0.9), (xd, cw / 2)]))
-            spaces.append((room, False))
-            if j == 0:
-                bld.wall(
-                    (x0, -ds),
-                    (0.0, 1.0),
-                    ds,
-                    t_ext,
-                    True,
-                    "concrete",
-                    room.h,
-                    _windows(rng, ds, room.h, 1),
-                    (t_ext / 2, t_cs / 2),
-                )
-            else:
-                mat_p, t_p = _partition(rng)
-                bld.wall(
-                    (x0, -ds),
-                    (0.0, 1.0),
-                    ds,
-                    t_p,
-                    False,
-                    mat_p,
-                    max(room.h, spaces[-2][0].h),
-                    [],
-                    (t_ext / 2, t_cs / 2),
-                )
-        h_last = spaces[-1][0].h
+
+def _south_room(
+    bld: _Builder,
+    rng: np.random.Generator,
+    st: _Storey,
+    j: int,
+    cuts: list[float],
+    heights: list[float],
+    corridor_wall: tuple[str, float],
+) -> None:
+    """South room ``j`` between ``cuts[j]`` and ``cuts[j + 1]``: slabs, corridor and outer walls."""
+    mat_cs, t_cs = corridor_wall
+    n_south = len(cuts) - 1
+    x0, x1 = cuts[j], cuts[j + 1]
+    w = x1 - x0
+    room = _Space(
+        f"room_s{j}",
+        (x0, -st.ds),
+        (1.0, 0.0),
+        w,
+        st.ds,
+        max(heights[j], st.hc + 0.3) if st.dropped else heights[j],
+    )
+    bld.room(room.name, "room", room.polygon(), room.h)
+    door_w = _r(rng, 0.9, 1.0)
+    du = _r(rng, 0.75 + door_w / 2, w - 0.75 - door_w / 2)
+    ends = (st.t_ext / 2 if j == 0 else 0.0, st.t_ext / 2 if j == n_south - 1 else 0.0)
+    bld.wall(
+        (x0, 0.0),
+        (1.0, 0.0),
+        w,
+        t_cs,
+        False,
+        mat_cs,
+        max(st.hc, room.h),
+        [_door(du, door_w, "open")],
+        ends,
+    )
+    bld.wall(
+        (x0, -st.ds),
+        (1.0, 0.0),
+        w,
+        st.t_ext,
+        True,
+        "concrete",
+        room.h,
+        _windows(rng, w, room.h, 1 + int(w > 4.5)),
+        ends,
+    )
+    xd = x0 + du
+    cw = st.cw
+    st.detours.append((xd, [(xd, cw / 2), (xd, -0.9), room.centre, (xd, -0.9), (xd, cw / 2)]))
+    st.spaces.append((room, False))
+    _south_room_west_wall(bld, rng, st, j, x0, t_cs)
+
+
+def _south_room_west_wall(
+    bld: _Builder, rng: np.random.Generator, st: _Storey, j: int, x0: float, t_cs: float
+) -> None:
+    """The west wall of the south room just added: exterior (a window) or a partition."""
+    room = st.spaces[-1][0]
+    if j == 0:
         bld.wall(
-            (length, -ds),
+            (x0, -st.ds),
             (0.0, 1.0),
-            ds,
-            t_ext,
+            st.ds,
+            st.t_ext,
             True,
             "concrete",
-            h_last,
-            _windows(rng, ds, h_last, 1),
-            (t_ext / 2, t_cs / 2),
+            room.h,
+            _windows(rng, st.ds, room.h, 1),
+            (st.t_ext / 2, t_cs / 2),
         )
-        t_south = t_cs
-    else:
-        bld.wall(
-            (0.0, 0.0),
-            (1.0, 0.0),
-            length,
-            t_ext,
-            True,
-            "concrete",
-            hc,
-            _windows(rng, length, hc, max(1, int(length // 4))),
-            (t_ext / 2, t_ext / 2),
-        )
-        t_south = t_ext
+        return
+    mat_p, t_p = _partition(rng)
+    bld.wall(
+        (x0, -st.ds),
+        (0.0, 1.0),
+        st.ds,
+        t_p,
+        False,
+        mat_p,
+        max(room.h, st.spaces[-2][0].h),
+        [],
+        (st.t_ext / 2, t_cs / 2),
+    )
 
-    # west end: corridor end wall (a closed exterior door) and the first north room's wall
-    west_leaf = leaves.pop(0) if leaves else DOOR_LEAVES[seed % 3]
+
+def _south_rooms(bld: _Builder, rng: np.random.Generator, st: _Storey) -> None:
+    """1-2 rooms south of the corridor and their east exterior wall."""
+    n_south = int(rng.integers(1, 3))
+    cuts = [0.0, round(st.length * float(rng.uniform(0.4, 0.6)), 2), st.length][
+        :: 1 if n_south == 2 else 2
+    ]
+    mat_cs, t_cs = _partition(rng)
+    hs = [_r(rng, 2.7, 3.6) for _ in range(n_south)]
+    for j in range(n_south):
+        _south_room(bld, rng, st, j, cuts, hs, (mat_cs, t_cs))
+    h_last = st.spaces[-1][0].h
+    bld.wall(
+        (st.length, -st.ds),
+        (0.0, 1.0),
+        st.ds,
+        st.t_ext,
+        True,
+        "concrete",
+        h_last,
+        _windows(rng, st.ds, h_last, 1),
+        (st.t_ext / 2, t_cs / 2),
+    )
+    st.t_south = t_cs
+
+
+def _south_exterior_wall(bld: _Builder, rng: np.random.Generator, st: _Storey) -> None:
+    """No south rooms: the corridor's south wall is exterior, with windows."""
+    bld.wall(
+        (0.0, 0.0),
+        (1.0, 0.0),
+        st.length,
+        st.t_ext,
+        True,
+        "concrete",
+        st.hc,
+        _windows(rng, st.length, st.hc, max(1, int(st.length // 4))),
+        (st.t_ext / 2, st.t_ext / 2),
+    )
+    st.t_south = st.t_ext
+
+
+def _end_walls(bld: _Builder, rng: np.random.Generator, st: _Storey) -> None:
+    """The corridor's west end (a closed exterior door) and the north rooms' west and east walls."""
+    west_leaf = st.leaves.pop(0) if st.leaves else DOOR_LEAVES[st.seed % 3]
     bld.wall(
         (0.0, 0.0),
         (0.0, 1.0),
-        cw,
-        t_ext,
+        st.cw,
+        st.t_ext,
         True,
         "concrete",
-        hc,
-        [_door(cw / 2, 1.0, west_leaf, 2.1)],
-        (t_south / 2, 0.0),
+        st.hc,
+        [_door(st.cw / 2, 1.0, west_leaf, 2.1)],
+        (st.t_south / 2, 0.0),
     )
-    bld.wall(
-        (0.0, cw),
-        (0.0, 1.0),
-        dn,
-        t_ext,
-        True,
-        "concrete",
-        heights[0],
-        _windows(rng, dn, heights[0], 1),
-        (0.0, t_ext / 2),
-    )
-    bld.wall(
-        (length, cw),
-        (0.0, 1.0),
-        dn,
-        t_ext,
-        True,
-        "concrete",
-        heights[-1],
-        _windows(rng, dn, heights[-1], 1),
-        (0.0, t_ext / 2),
-    )
+    for x, h in ((0.0, st.heights[0]), (st.length, st.heights[-1])):
+        bld.wall(
+            (x, st.cw),
+            (0.0, 1.0),
+            st.dn,
+            st.t_ext,
+            True,
+            "concrete",
+            h,
+            _windows(rng, st.dn, h, 1),
+            (0.0, st.t_ext / 2),
+        )
 
-    detours.sort(key=lambda d: d[0])
-    for _, pts in detours:
-        way += pts
+
+def _tour_the_rooms(b: Building, st: _Storey) -> None:
+    """Append the room detours to the tour west to east; the main block's features."""
+    st.detours.sort(key=lambda d: d[0])
+    for _, pts in st.detours:
+        st.way += pts
     b.features += ["multi_room", "per_room_ceilings", "open_doorways_with_lintels"]
-    if dropped:
+    if st.dropped:
         b.features.append("dropped_corridor_ceiling")
-    if double:
+    if st.double:
         b.features.append("double_height_room")
-    if south:
+    if st.south:
         b.features.append("rooms_both_sides")
 
-    theta = 0.0
-    if wing:
-        sign = 1.0 if rng.random() < 0.5 else -1.0
-        theta = sign * math.radians(_r(rng, 15.0, 35.0, 1.0))
-        u = _unit(theta)
-        v = (-u[1], u[0])
-        dw = _r(rng, 4.0, 5.0)
-        gap = round(dw / 2 * abs(math.sin(theta)) + 1.8, 3)
-        q = (length + gap, cw / 2)
-        n_wing = int(rng.integers(1, 3))
-        lws = [_r(rng, 3.6, 4.8) for _ in range(n_wing)]
-        hw = [_r(rng, 2.7, 3.6) for _ in range(n_wing)]
-        if dropped:
-            hw = [max(h, hc + 0.3) for h in hw]
-        # the corridor's east end: a doorway into the link
-        bld.wall(
-            (length, 0.0),
-            (0.0, 1.0),
-            cw,
-            t_ext,
-            False,
-            "concrete",
-            hc,
-            [_door(cw / 2, 1.0, "open")],
-            (t_south / 2, 0.0),
-        )
-        tan = math.tan(theta)
-        x_n, x_s = q[0] - cw / 2 * tan, q[0] + cw / 2 * tan
-        link = [(length, 0.0), (x_s, 0.0), (x_n, cw), (length, cw)]
-        bld.room("link", "link", link, hc)
-        bld.wall(
-            (length, cw),
-            (1.0, 0.0),
-            x_n - length,
-            t_ext,
-            True,
-            "concrete",
-            hc,
-            (),
-            (t_ext / 2, 0.0),
-        )
-        bld.wall(
-            (length, 0.0),
-            (1.0, 0.0),
-            x_s - length,
-            t_ext,
-            True,
-            "concrete",
-            hc,
-            (),
-            (t_ext / 2, 0.0),
-        )
-        t_w = _r(rng, 0.20, 0.30, 0.01)
-        corner = _add(q, (-dw / 2, v))
-        bld.wall(
-            corner,
-            v,
-            dw,
-            t_w,
-            True,
-            "concrete",
-            hw[0],
-            [_door(dw / 2, 1.0, "open")],
-            (t_w / 2, t_w / 2),
-        )
-        a = 0.0
-        wing_rooms: list[_Space] = []
-        for j in range(n_wing):
-            room = _Space(f"wing_{j}", _add(corner, (a, u)), u, lws[j], dw, hw[j])
-            bld.room(room.name, "room", room.polygon(), hw[j])
-            ends = (t_w / 2 if j == 0 else 0.0, t_w / 2 if j == n_wing - 1 else 0.0)
-            for side in (0.0, dw):  # the wing's two long exterior walls, one window each
-                windows = _windows(rng, lws[j], hw[j], 1)
-                bld.wall(room.at(0, side), u, lws[j], t_w, True, "concrete", hw[j], windows, ends)
-            wing_rooms.append(room)
-            spaces.append((room, False))
-            a += lws[j]
-        bld.wall(
-            _add(corner, (a, u)),
-            v,
-            dw,
-            t_w,
-            True,
-            "concrete",
-            hw[-1],
-            _windows(rng, dw, hw[-1], 1),
-            (t_w / 2, t_w / 2),
-        )
-        way += [
-            (length - 0.9, cw / 2),
-            (length + 0.9, cw / 2),
-            _add(q, (-0.7, u)),
-            _add(q, (1.0, u)),
-            wing_rooms[0].centre,
-        ]
-        if n_wing == 2:
-            mat, t = _partition(rng)
-            vp = _r(rng, 1.0, dw - 1.0)
-            bld.wall(
-                _add(corner, (lws[0], u)),
-                v,
-                dw,
-                t,
-                False,
-                mat,
-                max(hw),
-                [_door(vp, 0.95, "open")],
-                (t_w / 2, t_w / 2),
-            )
-            door = _add(corner, (lws[0], u), (vp, v))
-            way += [_add(door, (-0.8, u)), _add(door, (0.8, u)), wing_rooms[1].centre]
-        b.features.append(f"non_manhattan_wing_{abs(math.degrees(theta)):.0f}deg")
-    else:
-        bld.wall(
-            (length, 0.0),
-            (0.0, 1.0),
-            cw,
-            t_ext,
-            True,
-            "concrete",
-            hc,
-            _windows(rng, cw, hc, 1),
-            (t_south / 2, 0.0),
-        )
-        way.append((length - 0.8, cw / 2))
 
-    # furniture, clear of the tour (the tour is fixed first)
-    path = _sample_path(way)
+def _draw_wing(rng: np.random.Generator, st: _Storey) -> _Wing:
+    """The wing's rotation (15-35 deg either way), depth, 1-2 rooms and wall thickness."""
+    sign = 1.0 if rng.random() < 0.5 else -1.0
+    theta = sign * math.radians(_r(rng, 15.0, 35.0, 1.0))
+    u = _unit(theta)
+    dw = _r(rng, 4.0, 5.0)
+    gap = round(dw / 2 * abs(math.sin(theta)) + 1.8, 3)
+    n_wing = int(rng.integers(1, 3))
+    lws = [_r(rng, 3.6, 4.8) for _ in range(n_wing)]
+    hw = [_r(rng, 2.7, 3.6) for _ in range(n_wing)]
+    if st.dropped:
+        hw = [max(h, st.hc + 0.3) for h in hw]
+    t_w = _r(rng, 0.20, 0.30, 0.01)
+    return _Wing(theta, u, (-u[1], u[0]), dw, (st.length + gap, st.cw / 2), lws, hw, t_w)
+
+
+def _link(bld: _Builder, st: _Storey, wg: _Wing) -> None:
+    """The corridor's east end (an open doorway) and the link to the wing, cut at its angle."""
+    bld.wall(
+        (st.length, 0.0),
+        (0.0, 1.0),
+        st.cw,
+        st.t_ext,
+        False,
+        "concrete",
+        st.hc,
+        [_door(st.cw / 2, 1.0, "open")],
+        (st.t_south / 2, 0.0),
+    )
+    tan = math.tan(wg.theta)
+    x_n, x_s = wg.q[0] - st.cw / 2 * tan, wg.q[0] + st.cw / 2 * tan
+    link = [(st.length, 0.0), (x_s, 0.0), (x_n, st.cw), (st.length, st.cw)]
+    bld.room("link", "link", link, st.hc)
+    for y, x_end in ((st.cw, x_n), (0.0, x_s)):
+        bld.wall(
+            (st.length, y),
+            (1.0, 0.0),
+            x_end - st.length,
+            st.t_ext,
+            True,
+            "concrete",
+            st.hc,
+            (),
+            (st.t_ext / 2, 0.0),
+        )
+
+
+def _wing_rooms(bld: _Builder, rng: np.random.Generator, st: _Storey, wg: _Wing) -> list[_Space]:
+    """The wing's entry wall (open doorway), its rooms (a window each long side), its end wall."""
+    u, v, dw, t_w, hw = wg.u, wg.v, wg.dw, wg.t_w, wg.hw
+    corner = wg.corner
+    bld.wall(
+        corner,
+        v,
+        dw,
+        t_w,
+        True,
+        "concrete",
+        hw[0],
+        [_door(dw / 2, 1.0, "open")],
+        (t_w / 2, t_w / 2),
+    )
+    a = 0.0
+    rooms: list[_Space] = []
+    n_wing = len(wg.lws)
+    for j, lw in enumerate(wg.lws):
+        room = _Space(f"wing_{j}", _add(corner, (a, u)), u, lw, dw, hw[j])
+        bld.room(room.name, "room", room.polygon(), hw[j])
+        ends = (t_w / 2 if j == 0 else 0.0, t_w / 2 if j == n_wing - 1 else 0.0)
+        for side in (0.0, dw):  # the wing's two long exterior walls, one window each
+            windows = _windows(rng, lw, hw[j], 1)
+            bld.wall(room.at(0, side), u, lw, t_w, True, "concrete", hw[j], windows, ends)
+        rooms.append(room)
+        st.spaces.append((room, False))
+        a += lw
+    bld.wall(
+        _add(corner, (a, u)),
+        v,
+        dw,
+        t_w,
+        True,
+        "concrete",
+        hw[-1],
+        _windows(rng, dw, hw[-1], 1),
+        (t_w / 2, t_w / 2),
+    )
+    return rooms
+
+
+def _tour_the_wing(
+    bld: _Builder, rng: np.random.Generator, st: _Storey, wg: _Wing, rooms: list[_Space]
+) -> None:
+    """The tour through the link into the wing; a second wing room behind a partition."""
+    u, v, q = wg.u, wg.v, wg.q
+    st.way += [
+        (st.length - 0.9, st.cw / 2),
+        (st.length + 0.9, st.cw / 2),
+        _add(q, (-0.7, u)),
+        _add(q, (1.0, u)),
+        rooms[0].centre,
+    ]
+    if len(rooms) != 2:
+        return
+    mat, t = _partition(rng)
+    vp = _r(rng, 1.0, wg.dw - 1.0)
+    bld.wall(
+        _add(wg.corner, (wg.lws[0], u)),
+        v,
+        wg.dw,
+        t,
+        False,
+        mat,
+        max(wg.hw),
+        [_door(vp, 0.95, "open")],
+        (wg.t_w / 2, wg.t_w / 2),
+    )
+    door = _add(wg.corner, (wg.lws[0], u), (vp, v))
+    st.way += [_add(door, (-0.8, u)), _add(door, (0.8, u)), rooms[1].centre]
+
+
+def _wing(bld: _Builder, rng: np.random.Generator, st: _Storey) -> None:
+    """A wing rotated off the main block, reached through a link from the corridor's east end."""
+    wg = _draw_wing(rng, st)
+    _link(bld, st, wg)
+    rooms = _wing_rooms(bld, rng, st, wg)
+    _tour_the_wing(bld, rng, st, wg, rooms)
+    bld.b.features.append(f"non_manhattan_wing_{abs(math.degrees(wg.theta)):.0f}deg")
+
+
+def _east_exterior_wall(bld: _Builder, rng: np.random.Generator, st: _Storey) -> None:
+    """No wing: the corridor's east end is exterior (a window); the tour turns there."""
+    bld.wall(
+        (st.length, 0.0),
+        (0.0, 1.0),
+        st.cw,
+        st.t_ext,
+        True,
+        "concrete",
+        st.hc,
+        _windows(rng, st.cw, st.hc, 1),
+        (st.t_south / 2, 0.0),
+    )
+    st.way.append((st.length - 0.8, st.cw / 2))
+
+
+def _furnish_rooms(bld: _Builder, rng: np.random.Generator, st: _Storey) -> list[str]:
+    """Furniture in every room, clear of the (already fixed) tour; the kinds placed."""
+    path = _sample_path(st.way)
+    spaces = st.spaces
     biggest = max(range(len(spaces)), key=lambda k: spaces[k][0].w * spaces[k][0].d)
     kinds: list[str] = []
     for k, (room, _) in enumerate(spaces):
-        kinds += _furnish(bld, rng, room, path, column_room and k == biggest)
-    b.waypoints = way
+        kinds += _furnish(bld, rng, room, path, st.column_room and k == biggest)
+    return kinds
 
-    sides = _facades(bld, rng, seed)
-    open_n, facing = _window_sides(b, sides)
+
+def _scene_features(
+    bld: _Builder, kinds: list[str], sides: dict[str, bool], open_n: int, facing: int
+) -> None:
+    """Features of partitions, windows, doors, furniture and facades, in that order."""
+    b = bld.b
     mats = {w.material for w in b.walls if not w.exterior}
     if "plaster" in mats:
         b.features.append("drywall_partitions")
@@ -838,6 +957,10 @@ def make_varied_building(seed: int) -> Building:
         if any(sides.values())
         else "no_facades"
     )
+
+
+def _set_extent(b: Building) -> None:
+    """The building's footprint (x0, y0, x1, y1) over its rooms and its highest ceiling [m]."""
     allxy = np.array([p for r in b.rooms for p in r.polygon])
     b.footprint = (
         float(allxy[:, 0].min()),
@@ -846,4 +969,34 @@ def make_varied_building(seed: int) -> Building:
         float(allxy[:, 1].max()),
     )
     b.height = max(r.ceiling_z for r in b.rooms)
-    return b
+
+
+def make_varied_building(seed: int) -> Building:
+    """One storey of the varied family, drawn from ``seed`` (see the module doc).
+
+    The parts are built in a fixed order: every one draws from the same generator.
+    """
+    rng = np.random.default_rng([int(seed), 13])
+    bld = _Builder()
+    st = _draw_storey(rng, seed)
+    _corridor(bld, st)
+    for i in range(st.n_north):
+        _north_room(bld, rng, st, i)
+    _north_partitions(bld, rng, st)
+    if st.south:
+        _south_rooms(bld, rng, st)
+    else:
+        _south_exterior_wall(bld, rng, st)
+    _end_walls(bld, rng, st)
+    _tour_the_rooms(bld.b, st)
+    if st.wing:
+        _wing(bld, rng, st)
+    else:
+        _east_exterior_wall(bld, rng, st)
+    kinds = _furnish_rooms(bld, rng, st)
+    bld.b.waypoints = st.way
+    sides = _facades(bld, rng, seed)
+    open_n, facing = _window_sides(bld.b, sides)
+    _scene_features(bld, kinds, sides, open_n, facing)
+    _set_extent(bld.b)
+    return bld.b
