@@ -55,6 +55,17 @@ class _Face:
     points: F64
     views: F64 | None = None  # the sensor position that saw each point
 
+    def along(self, normal: F64) -> tuple[float, float, float]:
+        """(offset, u0, u1) [m] of this face's points measured with another face's
+        ``normal``: two faces fitted a degree apart, 15 m from the origin, would otherwise
+        differ by 25 cm in offset and extent where they actually stand."""
+        u = self.points @ np.array([-normal[1], normal[0], 0.0])
+        return (
+            float(np.median(self.points @ normal)),
+            float(np.percentile(u, 0.5)),
+            float(np.percentile(u, 99.5)),
+        )
+
 
 @dataclass
 class WallModel:
@@ -453,12 +464,13 @@ def _drop_shadowed(faces: list[_Face], cfg: StructureConfig) -> list[_Face]:
         for j, b in enumerate(faces):
             if i == j or float(a.normal @ b.normal) < 0.98 or b.count < a.count:
                 continue
+            a_off, a_u0, a_u1 = a.along(b.normal)
             behind = (
-                b.offset - a.offset
+                b.offset - a_off
             )  # a's plane lies this far behind b's (normals face the sensor)
-            overlap = min(a.u1, b.u1) - max(a.u0, b.u0)
+            overlap = min(a_u1, b.u1) - max(a_u0, b.u0)
             if cfg.merge_offset_m <= behind <= cfg.max_wall_thickness_m and overlap > 0.5 * (
-                a.u1 - a.u0
+                a_u1 - a_u0
             ):
                 shadowed = True
                 break
@@ -512,19 +524,20 @@ def _back_to_back(a: _Face, b: _Face, cfg: StructureConfig) -> bool:
     plausible thickness behind ``a`` (away from ``a``'s viewers), overlapping by 20 cm."""
     if float(a.normal @ b.normal) > -0.98:
         return False
-    bu = sorted((-b.u0, -b.u1))
-    overlap = min(a.u1, bu[1]) - max(a.u0, bu[0])
-    sep = a.offset + b.offset
+    b_off, b_u0, b_u1 = b.along(a.normal)
+    overlap = min(a.u1, b_u1) - max(a.u0, b_u0)
+    sep = a.offset - b_off
     return 0.02 < sep < cfg.max_wall_thickness_m and overlap > 0.2
 
 
 def _continues(a: _Face, b: _Face, cfg: StructureConfig) -> bool:
     """Whether ``b`` lies in ``a``'s plane (same facing, within ``merge_offset_m``) and in
     line with it, at most ``doorway_max_width_m`` [m] beyond either end."""
-    if float(a.normal @ b.normal) < 0.98 or abs(a.offset - b.offset) >= cfg.merge_offset_m:
+    if float(a.normal @ b.normal) < 0.98:
         return False
-    gap = max(b.u0 - a.u1, a.u0 - b.u1)
-    return gap <= cfg.doorway_max_width_m
+    b_off, b_u0, b_u1 = b.along(a.normal)
+    gap = max(b_u0 - a.u1, a.u0 - b_u1)
+    return abs(a.offset - b_off) < cfg.merge_offset_m and gap <= cfg.doorway_max_width_m
 
 
 def _walls_from_faces(faces: list[_Face], cfg: StructureConfig) -> list[WallModel]:
@@ -541,13 +554,9 @@ def _walls_from_faces(faces: list[_Face], cfg: StructureConfig) -> list[WallMode
             dot = float(a.normal @ b.normal)
             if abs(dot) < 0.98:
                 continue
-            # express b in a's frame
-            sign = 1.0 if dot > 0 else -1.0
-            b_off = sign * b.offset
-            au = (a.u0, a.u1)
-            bu = sorted((sign * b.u0, sign * b.u1))
-            overlap = min(au[1], bu[1]) - max(au[0], bu[0])
             if dot > 0:  # same facing: one face if coplanar and overlapping/adjacent
+                b_off, b_u0, b_u1 = b.along(a.normal)  # b in a's frame
+                overlap = min(a.u1, b_u1) - max(a.u0, b_u0)
                 if abs(b_off - a.offset) < cfg.merge_offset_m and overlap > -cfg.wall_gap_m:
                     pairs.append((i, j))
             elif _back_to_back(a, b, cfg):
@@ -557,15 +566,18 @@ def _walls_from_faces(faces: list[_Face], cfg: StructureConfig) -> list[WallMode
     for root in sorted(set(roots)):
         members = [faces[i] for i, r in enumerate(roots) if r == root]
         ref = max(members, key=lambda f: f.count).normal
+        # every face measured along the largest one's normal
+        frames = {id(f): f.along(ref) for f in members}
         side_a = [f for f in members if f.normal @ ref > 0]
         side_b = [f for f in members if f.normal @ ref < 0]
-        off_a = float(np.average([f.offset for f in side_a], weights=[f.count for f in side_a]))
-        us = [(f.u0, f.u1) if f.normal @ ref > 0 else (-f.u1, -f.u0) for f in members]
-        u0 = min(x for x, _ in us)
-        u1 = max(y for _, y in us)
+        off_a = float(
+            np.average([frames[id(f)][0] for f in side_a], weights=[f.count for f in side_a])
+        )
+        u0 = min(frames[id(f)][1] for f in members)
+        u1 = max(frames[id(f)][2] for f in members)
         if side_b:
-            off_b = -float(
-                np.average([f.offset for f in side_b], weights=[f.count for f in side_b])
+            off_b = float(
+                np.average([frames[id(f)][0] for f in side_b], weights=[f.count for f in side_b])
             )
             thickness = abs(off_a - off_b)
             centre = 0.5 * (off_a + off_b)
