@@ -10,6 +10,7 @@ import base64
 import datetime as dt
 import html
 import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 
@@ -308,44 +309,78 @@ def _radio_map_section(out: Path, config: PipelineConfig, plan: Any, gt_dataset:
     return "".join(parts)
 
 
-def build_report(
-    out: Path,
-    *,
-    bundle: Path,
-    config: PipelineConfig,
-    timings_s: dict[str, float],
-    cir_receivers: int = 4,
-) -> tuple[str, dict[str, Any]]:
-    """The HTML text and the JSON document of the run folder ``out``."""
-    from scenekit.report.ground_truth import fidelity_skip
-    from scenekit.report.plots import beam_map_png, pdp_png
+@dataclass(frozen=True)
+class _Run:
+    """What the report reads back from a run folder, once."""
 
-    out = Path(out)
+    out: Path
+    bundle: Path
+    recon: dict[str, Any]  # reconstruct/report.json ({} when missing)
+    plausibility: list[dict[str, Any]]  # the failed plausibility checks
+    lint: dict[str, Any]  # lint.json ({} when missing)
+    fid: Any  # fidelity/fidelity.json (None when missing)
+    stamps: dict[str, Any]  # stage name -> stamp
+    materials: list[dict[str, Any]]
+    provenance: dict[str, Any]
+    plan: Any  # the twin's plan at the first receiver height
+    skip: FidelitySkip | None  # why fidelity was skipped (None: it ran)
+    now: str  # UTC time stamp of the report
+
+    @property
+    def dataset(self) -> Path:
+        return self.out / "dataset"
+
+    @property
+    def gt_dataset(self) -> Path:
+        return self.out / "ground_truth" / "dataset"
+
+
+def _read_run(out: Path, bundle: Path, config: PipelineConfig) -> _Run:
+    """Read the run folder ``out`` (and, when fidelity did not run, what the bundle lacks)."""
+    from scenekit.report.ground_truth import fidelity_skip
+
     recon = _read_json(out / "reconstruct" / "report.json") or {}
     plausibility = [f for f in recon.get("plausibility") or [] if isinstance(f, dict)]
     twin_scene = _read_json(out / "twin" / "scene.json")
     lint = _read_json(out / "lint.json") or {}
     fid = _read_json(out / "fidelity" / "fidelity.json")
-    dataset = out / "dataset"
-    gt_dataset = out / "ground_truth" / "dataset"
     stamps = {p.stem: _read_json(p) for p in sorted((out / "stamps").glob("*.json"))}
     materials = _materials(twin_scene)
-    provenance = _provenance(dataset)
-    sim = config.simulate
-    heights = [float(r.positions()[0, 2]) for r in sim.receivers]
+    provenance = _provenance(out / "dataset")
+    heights = [float(r.positions()[0, 2]) for r in config.simulate.receivers]
     plan = _plan(out / "twin", heights[0] if heights else 1.2)
     skip = None if fid else fidelity_skip(bundle, enabled=config.fidelity.enabled)
     now = dt.datetime.now(dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+    return _Run(
+        out=out,
+        bundle=bundle,
+        recon=recon,
+        plausibility=plausibility,
+        lint=lint,
+        fid=fid,
+        stamps=stamps,
+        materials=materials,
+        provenance=provenance,
+        plan=plan,
+        skip=skip,
+        now=now,
+    )
 
-    doc: dict[str, Any] = {
+
+def _report_doc(run: _Run, config: PipelineConfig, timings_s: dict[str, float]) -> dict[str, Any]:
+    """The JSON document (``report.json``) of the run."""
+    recon, fid, skip = run.recon, run.fid, run.skip
+    return {
         "schema_version": 1,
-        "created_utc": now,
+        "created_utc": run.now,
         "scenekit_version": __version__,
-        "bundle": str(bundle),
-        "run_dir": str(out),
+        "bundle": str(run.bundle),
+        "run_dir": str(run.out),
         "timings_s": timings_s,
         "stages": {
-            k: {"key": v.get("key"), "seconds": v.get("seconds")} for k, v in stamps.items() if v
+            k: {"key": v.get("key"), "seconds": v.get("seconds")}
+            for k, v in run.stamps.items()
+            if v
         },
         "reconstruction": {
             k: recon.get(k)
@@ -356,78 +391,77 @@ def build_report(
                 k: v for k, v in (recon.get("evaluation") or {}).items() if k != "plan_png"
             }
         },
-        "materials": materials,
-        "lint": lint.get("summary"),
-        "dropped_receivers": _read_json(out / "dropped_receivers.json") or [],
+        "materials": run.materials,
+        "lint": run.lint.get("summary"),
+        "dropped_receivers": _read_json(run.out / "dropped_receivers.json") or [],
         "fidelity": (fid or {}).get("metrics"),
         "fidelity_targets": targets((fid or {}).get("metrics")) if fid else None,
         "fidelity_skipped": skip.to_json() if skip else None,
-        "plausibility": plausibility,
-        "provenance": provenance,
+        "plausibility": run.plausibility,
+        "provenance": run.provenance,
         "config": config.model_dump(mode="json"),
     }
 
-    parts: list[str] = [
-        '<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">',
-        '<meta name="viewport" content="width=device-width,initial-scale=1">',
-        f"<title>scenekit run: {_esc(bundle.name)}</title><style>{CSS}</style></head><body>",
-        f"<h1>scenekit digital twin: {_esc(bundle.name)}</h1>",
-        f'<p class="muted">bundle <code>{_esc(bundle)}</code> &middot; run <code>{_esc(out)}</code>'
-        f" &middot; {now} &middot; scenekit {_esc(__version__)}</p>",
+
+def _head(run: _Run) -> str:
+    """Doctype, title, style sheet and the run's heading line."""
+    bundle = run.bundle
+    return (
+        '<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">'
+        '<meta name="viewport" content="width=device-width,initial-scale=1">'
+        f"<title>scenekit run: {_esc(bundle.name)}</title><style>{CSS}</style></head><body>"
+        f"<h1>scenekit digital twin: {_esc(bundle.name)}</h1>"
+        f'<p class="muted">bundle <code>{_esc(bundle)}</code> &middot; run <code>{_esc(run.out)}</code>'
+        f" &middot; {run.now} &middot; scenekit {_esc(__version__)}</p>"
+    )
+
+
+def _fidelity_rows(m: dict[str, Any]) -> list[list[Any]]:
+    """The fidelity metrics table: metric, value, target (met / missed)."""
+    pg, ds_, los, beams = m["path_gain_db"], m["delay_spread_ns"], m["los"], m["beams"]
+    met = targets(m)
+    return [
+        ["samples", m["samples"], ""],
+        ["path-gain RMSE [dB]", pg["rmse"], _mark(met["path_gain_rmse_db_below_3"], "< 3")],
+        ["path-gain |error| 95th percentile [dB]", pg["p95_abs"], ""],
+        ["path-gain bias (twin - GT) [dB]", pg["mean"], ""],
+        ["samples with a path in one run only", pg["path_only_twin"] + pg["path_only_gt"], ""],
+        ["RMS delay-spread RMSE [ns]", ds_["rmse"], ""],
+        ["RMS delay-spread |error| 95th percentile [ns]", ds_["p95_abs"], ""],
+        ["LoS/NLoS agreement", los["agreement"], ""],
+        [
+            "best-beam top-1 agreement",
+            beams["top1"],
+            _mark(met["top1_at_least_0.80"], "≥ 0.80"),
+        ],
+        [
+            f"best-beam top-{beams['k']} agreement",
+            beams["top_k"],
+            _mark(met["top_k_at_least_0.95"], "≥ 0.95"),
+        ],
+        ["beam-selection loss, mean [dB]", beams["loss_db_mean"], ""],
+        ["beam-selection loss, 95th percentile [dB]", beams["loss_db_p95"], ""],
     ]
 
-    # failed plausibility checks before anything else: they say whether to trust the rest
-    if plausibility:
-        parts.append(_plausibility_section(plausibility))
 
-    # fidelity first: the question a twin user asks
-    parts.append("<h2>Twin fidelity (twin vs ground truth)</h2>")
-    if fid:
-        m = fid["metrics"]
-        pg, ds_, los, beams = m["path_gain_db"], m["delay_spread_ns"], m["los"], m["beams"]
-        met = targets(m)
-        rows = [
-            ["samples", m["samples"], ""],
-            ["path-gain RMSE [dB]", pg["rmse"], _mark(met["path_gain_rmse_db_below_3"], "< 3")],
-            ["path-gain |error| 95th percentile [dB]", pg["p95_abs"], ""],
-            ["path-gain bias (twin - GT) [dB]", pg["mean"], ""],
-            ["samples with a path in one run only", pg["path_only_twin"] + pg["path_only_gt"], ""],
-            ["RMS delay-spread RMSE [ns]", ds_["rmse"], ""],
-            ["RMS delay-spread |error| 95th percentile [ns]", ds_["p95_abs"], ""],
-            ["LoS/NLoS agreement", los["agreement"], ""],
-            [
-                "best-beam top-1 agreement",
-                beams["top1"],
-                _mark(met["top1_at_least_0.80"], "≥ 0.80"),
-            ],
-            [
-                f"best-beam top-{beams['k']} agreement",
-                beams["top_k"],
-                _mark(met["top_k_at_least_0.95"], "≥ 0.95"),
-            ],
-            ["beam-selection loss, mean [dB]", beams["loss_db_mean"], ""],
-            ["beam-selection loss, 95th percentile [dB]", beams["loss_db_p95"], ""],
-        ]
-        parts.append(_table(rows, ["metric", "value", "target"]))
+def _fidelity_section(run: _Run) -> str:
+    """Twin vs ground truth: metrics and figures, or why fidelity was skipped."""
+    parts = ["<h2>Twin fidelity (twin vs ground truth)</h2>"]
+    if run.fid:
+        fidelity = run.out / "fidelity"
+        parts.append(_table(_fidelity_rows(run.fid["metrics"]), ["metric", "value", "target"]))
         parts.append('<div class="figs">')
-        parts.append(_img(_read_bytes(out / "fidelity" / "scatter.png"), "path gain per sample"))
-        parts.append(_img(_read_bytes(out / "fidelity" / "error_map.png"), "error map"))
+        parts.append(_img(_read_bytes(fidelity / "scatter.png"), "path gain per sample"))
+        parts.append(_img(_read_bytes(fidelity / "error_map.png"), "error map"))
         parts.append("</div>")
-    elif skip is not None:
-        parts.append(_skip_section(skip))
+    elif run.skip is not None:
+        parts.append(_skip_section(run.skip))
+    return "".join(parts)
 
-    # the twin itself, then the radio maps it gives
-    parts.append(_twin_section(out, config))
-    parts.append(_radio_map_section(out, config, plan, gt_dataset))
 
-    # reconstruction
-    parts.append("<h2>Reconstruction</h2>")
+def _reconstruction_summary(recon: dict[str, Any]) -> dict[str, Any]:
+    """Point, object and triangle counts; trajectory and structure errors when evaluated [m]."""
     ev = recon.get("evaluation") or {}
-    parts.append('<div class="figs">')
-    parts.append(
-        _img(_read_bytes(out / "reconstruct" / "plan.png"), "plan view: twin, trajectory, GT", 640)
-    )
-    parts.append("</div>")
     summary = {
         "points in": recon.get("points_in"),
         "points after cleaning": recon.get("points_clean"),
@@ -443,7 +477,24 @@ def build_report(
     if struct:
         summary["structure chamfer vs GT [m]"] = struct.get("chamfer_m")
         summary["structure F-score @5 cm"] = struct.get("fscore@5cm")
-    parts.append(_kv(summary))
+    return summary
+
+
+def _reconstruction_section(run: _Run) -> str:
+    """The plan view, the reconstruction's summary and its object counts vs ground truth."""
+    recon = run.recon
+    parts = ["<h2>Reconstruction</h2>"]
+    ev = recon.get("evaluation") or {}
+    parts.append('<div class="figs">')
+    parts.append(
+        _img(
+            _read_bytes(run.out / "reconstruct" / "plan.png"),
+            "plan view: twin, trajectory, GT",
+            640,
+        )
+    )
+    parts.append("</div>")
+    parts.append(_kv(_reconstruction_summary(recon)))
     counts = ev.get("object_counts") or {}
     if counts:
         parts.append(
@@ -452,42 +503,44 @@ def build_report(
                 ["class", "objects (twin)", "objects (GT)"],
             )
         )
+    return "".join(parts)
 
-    # materials
-    parts.append("<h2>Materials</h2>")
-    parts.append(
-        _table(
+
+def _materials_section(materials: list[dict[str, Any]]) -> str:
+    """Every twin object's ITU material, thickness and the rule that decided it."""
+    return "<h2>Materials</h2>" + _table(
+        [
             [
-                [
-                    r["object"],
-                    r["category"],
-                    r["material"],
-                    r["thickness_m"],
-                    r["thickness_from"],
-                    r["decided_by"],
-                    r["rule"],
-                ]
-                for r in materials
-            ],
-            [
-                "object",
-                "category",
-                "ITU material",
-                "thickness [m]",
-                "thickness from",
-                "decided by",
-                "rule",
-            ],
-        )
+                r["object"],
+                r["category"],
+                r["material"],
+                r["thickness_m"],
+                r["thickness_from"],
+                r["decided_by"],
+                r["rule"],
+            ]
+            for r in materials
+        ],
+        [
+            "object",
+            "category",
+            "ITU material",
+            "thickness [m]",
+            "thickness from",
+            "decided by",
+            "rule",
+        ],
     )
 
-    # lint
-    parts.append("<h2>Lint</h2>")
+
+def _lint_section(lint: dict[str, Any], frequency_hz: float) -> str:
+    """The twin's lint summary at the run's frequency [Hz] and its first 50 findings."""
+    parts = ["<h2>Lint</h2>"]
     ls = lint.get("summary") or {}
     cls = "ok" if not ls.get("errors") else "bad"
     parts.append(
         f'<p class="{cls}">{_esc(ls.get("errors", 0))} errors, {_esc(ls.get("warnings", 0))} warnings, '
-        f"{_esc(ls.get('notes', 0))} notes at {_esc(_fmt(sim.frequency_hz / 1e9))} GHz</p>"
+        f"{_esc(ls.get('notes', 0))} notes at {_esc(_fmt(frequency_hz / 1e9))} GHz</p>"
     )
     findings = lint.get("findings") or []
     if findings:
@@ -505,39 +558,50 @@ def build_report(
                 ["code", "severity", "message", "where"],
             )
         )
+    return "".join(parts)
 
-    # dataset
-    parts.append("<h2>Channel dataset</h2>")
+
+def _dropped_receivers(out: Path) -> str:
+    """The receivers dropped from both simulations (the first 30), or "" when none were."""
     dropped = _read_json(out / "dropped_receivers.json") or []
-    if dropped:
-        parts.append(
-            f"<p>{len(dropped)} receivers were dropped from both simulations: they lie inside a "
-            "closed object of the twin or of the ground truth (<code>devices.drop_inside</code>).</p>"
-        )
-        parts.append(
-            _table(
-                [
-                    [
-                        d["set"],
-                        d["index"],
-                        ", ".join(f"{x:.2f}" for x in d["position_m"]),
-                        d["inside"],
-                    ]
-                    for d in dropped[:30]
-                ],
-                ["set", "index", "position [m]", "inside"],
-            )
-        )
+    if not dropped:
+        return ""
+    return (
+        f"<p>{len(dropped)} receivers were dropped from both simulations: they lie inside a "
+        "closed object of the twin or of the ground truth (<code>devices.drop_inside</code>).</p>"
+    ) + _table(
+        [
+            [
+                d["set"],
+                d["index"],
+                ", ".join(f"{x:.2f}" for x in d["position_m"]),
+                d["inside"],
+            ]
+            for d in dropped[:30]
+        ],
+        ["set", "index", "position [m]", "inside"],
+    )
+
+
+def _dataset_section(run: _Run, cir_receivers: int) -> str:
+    """Dropped receivers, power-delay profiles of ``cir_receivers`` and best-beam labels."""
+    from scenekit.report.plots import beam_map_png, pdp_png
+
+    dataset = run.dataset
+    parts = ["<h2>Channel dataset</h2>", _dropped_receivers(run.out)]
     parts.append('<div class="figs">')
     if (dataset / "manifest.csv").is_file():
         parts.append(
             _img(pdp_png(dataset, cir_receivers), "CIR / power-delay profiles (twin)", 640)
         )
-        parts.append(_img(beam_map_png(dataset, plan), "best-beam labels (twin)", 640))
+        parts.append(_img(beam_map_png(dataset, run.plan), "best-beam labels (twin)", 640))
     parts.append("</div>")
+    return "".join(parts)
 
-    # timings and provenance
-    parts.append("<h2>Timings</h2>")
+
+def _timings_section(timings_s: dict[str, float], recon: dict[str, Any]) -> str:
+    """Seconds per pipeline stage (and total), then per reconstruct step [s]."""
+    parts = ["<h2>Timings</h2>"]
     parts.append(
         _table(
             [[k, round(v, 2)] for k, v in timings_s.items()]
@@ -552,14 +616,47 @@ def build_report(
                 ["reconstruct step", "seconds"],
             )
         )
-    parts.append("<h2>Provenance</h2>")
-    prov = dict(provenance)
-    prov["bundle"] = str(bundle)
+    return "".join(parts)
+
+
+def _provenance_section(run: _Run) -> str:
+    """The dataset's provenance attributes, the bundle and each stage's cache key."""
+    prov = dict(run.provenance)
+    prov["bundle"] = str(run.bundle)
     prov["stage keys"] = ", ".join(
-        f"{k}={str((v or {}).get('key', ''))[:12]}" for k, v in stamps.items()
+        f"{k}={str((v or {}).get('key', ''))[:12]}" for k, v in run.stamps.items()
     )
-    parts.append(_kv(prov))
-    parts.append("</body></html>\n")
+    return "<h2>Provenance</h2>" + _kv(prov)
+
+
+def build_report(
+    out: Path,
+    *,
+    bundle: Path,
+    config: PipelineConfig,
+    timings_s: dict[str, float],
+    cir_receivers: int = 4,
+) -> tuple[str, dict[str, Any]]:
+    """The HTML text and the JSON document of the run folder ``out``."""
+    run = _read_run(Path(out), bundle, config)
+    doc = _report_doc(run, config, timings_s)
+    parts = [
+        _head(run),
+        # failed plausibility checks before anything else: they say whether to trust the rest
+        _plausibility_section(run.plausibility) if run.plausibility else "",
+        # fidelity first: the question a twin user asks
+        _fidelity_section(run),
+        # the twin itself, then the radio maps it gives
+        _twin_section(run.out, config),
+        _radio_map_section(run.out, config, run.plan, run.gt_dataset),
+        _reconstruction_section(run),
+        _materials_section(run.materials),
+        _lint_section(run.lint, config.simulate.frequency_hz),
+        _dataset_section(run, cir_receivers),
+        _timings_section(timings_s, run.recon),
+        _provenance_section(run),
+        "</body></html>\n",
+    ]
     return "".join(parts), doc
 
 
