@@ -38,7 +38,7 @@ from scenekit.scan.geometry import (
     wall_quad,
     wall_rectangles,
 )
-from scenekit.scan.rooms import RoomModel, room_plan
+from scenekit.scan.rooms import RoomModel, RoomPlan, room_plan
 
 __all__ = ["Structure", "WallModel", "extract_structure"]
 
@@ -1014,6 +1014,237 @@ def _merge_parts(
     return [(lo, hi, z0, z1) for _, lo, hi, z0, z1 in sorted(out, key=lambda b: b[0])]
 
 
+def _manhattan(
+    vertical: list[tuple[F64, npt.NDArray[np.int64]]], cfg: StructureConfig
+) -> tuple[bool, float, list[tuple[F64, npt.NDArray[np.int64]]]]:
+    """(Manhattan?, dominant yaw [rad], vertical planes with snapped normals): the normals
+    within ``manhattan_tol_deg`` of the dominant axes are snapped onto them when they hold
+    ``manhattan_min_share`` of the wall points (non-Manhattan faces keep their own)."""
+    manhattan = False
+    yaw = 0.0
+    if vertical:
+        yaw, _ = _dominant_yaw([(n, len(idx)) for n, idx in vertical])
+        tol = np.radians(cfg.manhattan_tol_deg)
+        close = []
+        for n, _idx in vertical:
+            a = (np.arctan2(n[1], n[0]) - yaw) % (np.pi / 2)
+            close.append(min(a, np.pi / 2 - a) < tol)
+        share = sum(len(idx) for (n, idx), c in zip(vertical, close, strict=True) if c) / sum(
+            len(idx) for _, idx in vertical
+        )
+        if share >= cfg.manhattan_min_share:
+            manhattan = True
+            snapped = []
+            for (n, idx), c in zip(vertical, close, strict=True):
+                if c:
+                    a = np.arctan2(n[1], n[0])
+                    k = np.round((a - yaw) / (np.pi / 2))
+                    a2 = yaw + k * np.pi / 2
+                    n = np.array([np.cos(a2), np.sin(a2), 0.0])
+                snapped.append((n, idx))
+            vertical = snapped
+    return manhattan, yaw, vertical
+
+
+def _wall_faces(
+    vertical: list[tuple[F64, npt.NDArray[np.int64]]],
+    points: F64,
+    view_origins: F64 | None,
+    used: npt.NDArray[np.bool_],
+    cfg: StructureConfig,
+    building: Footprint,
+    high: list[tuple[float, cKDTree]],
+    storey_top: tuple[float, float],
+    floor_z: float,
+) -> list[_Face]:
+    """The faces of the vertical planes that are walls (their points marked in ``used``).
+
+    A wall face stands inside the building, from near the floor up to the ceiling over it
+    (``storey_top``: the height it must reach and the height its top coverage is measured
+    at, unless a lower ceiling plane of ``high`` is seen next to it), long enough.
+    """
+    need_top, cover_z = storey_top
+    faces: list[_Face] = []
+    short: list[tuple[_Face, npt.NDArray[np.int64]]] = []  # low faces: walls' far sides?
+    beyond: list[tuple[_Face, npt.NDArray[np.int64]]] = []  # off the floor seen: outdoors?
+    for n, idx in vertical:
+        for face in _split_face(
+            n, points[idx], cfg, None if view_origins is None else view_origins[idx]
+        ):
+            face_top, face_cover = _local_ceiling(face, high, need_top, cover_z)
+            tall = face.z1 >= face_top and face.z1 - face.z0 >= cfg.min_wall_height_m
+            mid = np.median(face.points[:, :2], axis=0)
+            inside = bool(building.contains(mid)[0])
+            low = face.z0 <= floor_z + 1.0
+            wall_like = tall and _top_coverage(face, face_cover) >= cfg.min_top_coverage
+            if not wall_like and face.u1 - face.u0 >= _LONG_FACE_M:
+                # a long face well above furniture height is a wall whose top was seen in
+                # parts only (a tilted LiDAR under a room higher than the lowest ceiling)
+                wall_like = (
+                    face.z1 >= floor_z + _ABOVE_FURNITURE_M + 0.2
+                    and _top_coverage(face, floor_z + _ABOVE_FURNITURE_M) >= cfg.min_top_coverage
+                )
+            if face.u1 - face.u0 < cfg.min_wall_length_m or not low:
+                continue
+            if not inside:
+                if wall_like and face.views is not None:
+                    beyond.append((face, idx))
+            elif wall_like:
+                faces.append(face)
+                used[idx] = True
+            else:
+                short.append((face, idx))
+    # off the floor seen, a face seen directly (not through an accepted wall) is a wall too:
+    # the far end of a room whose floor a tilted-up LiDAR hardly saw
+    bounds = [(f.normal, f.offset, f.u0, f.u1, f.z0, f.z1) for f in faces]
+    for face, idx in beyond:
+        assert face.views is not None
+        if not seen_through(face.points, face.views, bounds):
+            faces.append(face)
+            used[idx] = True
+    # a face too low to be a wall on its own is the far side of one (seen from a room only
+    # up to the sensor's reach), or the rest of one seen lower (furniture or the sensor's
+    # reach hid its top): coplanar with a wall's face, in line with it within a doorway
+    tall_faces = list(faces)
+    for face, idx in short:
+        if any(_back_to_back(w, face, cfg) or _continues(w, face, cfg) for w in tall_faces):
+            faces.append(face)
+            used[idx] = True
+    return faces
+
+
+def _wall_objects(
+    walls: list[WallModel],
+    objects: dict[str, tuple[str, F64, I64]],
+    cfg: StructureConfig,
+    heights: tuple[float, float],
+    floor_pts: F64,
+    rays: tuple[F64 | None, F64],
+    empty_rays: tuple[F64, F64] | None,
+    path: F64 | None,
+) -> dict[str, WallModel]:
+    """Name the walls (``wall_###`` in plan order), find their openings and closed doors,
+    and add their meshes, windows and doors to ``objects``; name -> wall.
+
+    ``heights`` are the floor and the storey's ceiling [m] (a wall without a room ceiling
+    of its own rises to the latter); ``rays`` the ray origins (None: no views) and points.
+    """
+    floor_z, ceiling_z = heights
+    r_o, r_p = rays
+    n_win = n_door = 0
+    wall_names: dict[str, WallModel] = {}
+    floor_tree = cKDTree(floor_pts[:, :2]) if len(floor_pts) else None
+    for k, w in enumerate(sorted(walls, key=_wall_order)):
+        wall_names[f"wall_{k:03d}"] = w
+        w.exterior = _is_exterior(w, floor_tree)
+        top = ceiling_z if w.top_z is None else w.top_z
+        if r_o is not None:
+            w.openings = _openings(w, r_p, r_o, floor_z, top, cfg, empty_rays)
+        if path is not None:
+            w.openings = _walked_through(w, w.openings, path, floor_z, top, cfg)
+        if cfg.find_closed_doors:
+            w.closed = closed_doors(
+                w.normal,
+                w.offset,
+                w.direction,
+                (w.u0, w.u1),
+                w.thickness,
+                r_p,
+                floor_z,
+                top,
+                cfg,
+                [r for _, r in w.openings],
+            )
+            w.openings = sorted(w.openings + [("door", r) for r in w.closed], key=lambda o: o[1].u0)
+        rects = wall_rectangles(w.u0, w.u1, floor_z, top, [r for _, r in w.openings])
+        o = w.origin
+        quads = [quad_mesh(wall_quad(o, w.direction, r)) for r in rects]
+        objects[f"wall_{k:03d}"] = ("wall", *merge_meshes(quads))
+        for kind, r in w.openings:
+            if kind == "window":
+                objects[f"window_{n_win:03d}"] = (
+                    "window",
+                    *quad_mesh(wall_quad(o, w.direction, r)),
+                )
+                n_win += 1
+            elif cfg.doors_closed or any(r is c for c in w.closed):
+                objects[f"door_{n_door:03d}"] = ("door", *quad_mesh(wall_quad(o, w.direction, r)))
+                n_door += 1
+    return wall_names
+
+
+def _clutter_points(
+    points: F64,
+    used: npt.NDArray[np.bool_],
+    walls: list[WallModel],
+    plan: RoomPlan,
+    cfg: StructureConfig,
+    heights: tuple[float, float],
+    frame: tuple[F64, F64, F64],
+) -> npt.NDArray[np.bool_]:
+    """Mask of the clutter: points off the planes, off the wall slabs, above the floor and
+    below the ceiling over them (``heights``: floor, storey ceiling [m]), inside the
+    building's rectangle (``frame``: axes, lo, hi of the Manhattan frame)."""
+    floor_z, ceiling_z = heights
+    axes, lo, hi = frame
+    rest = ~used
+    m = cfg.clutter_margin_m
+    rest &= (points[:, 2] > floor_z + m) & (points[:, 2] < ceiling_z - m)
+    if plan.distinct:  # never above the room's own ceiling (a dropped ceiling is no furniture)
+        cand = np.flatnonzero(rest)
+        rest[cand] = points[cand, 2] < plan.ceiling_at(points[cand, :2], ceiling_z) - m
+    for w in walls:
+        dist = np.abs(points @ w.normal - w.offset)
+        u = points @ w.direction
+        rest &= ~((dist < 0.5 * w.thickness + m) & (u > w.u0 - m) & (u < w.u1 + m))
+    inside = points[:, :2] @ axes.T
+    rest &= np.all((inside > lo + 0.05) & (inside < hi - 0.05), axis=1)
+    return rest
+
+
+def _room_ceilings(
+    plan: RoomPlan,
+    walls: list[WallModel],
+    horizontal: list[tuple[float, npt.NDArray[np.int64]]],
+    used: npt.NDArray[np.bool_],
+    objects: dict[str, tuple[str, F64, I64]],
+    storey: tuple[float, str | None],
+) -> tuple[list[tuple[str, RoomModel]], float, str | None]:
+    """Rooms of their own heights: one ``ceiling_###`` each (added to ``objects``), every wall
+    up to the higher ceiling of its two sides and told its rooms. Returns the rooms (none
+    when the storey has one height), the storey's ceiling [m] (the highest room's) and why
+    it is inferred (None when observed, or per room: see :attr:`Structure.rooms`)."""
+    ceiling_z, ceiling_inferred = storey
+    rooms: list[tuple[str, RoomModel]] = []
+    if not plan.distinct:
+        return rooms, ceiling_z, ceiling_inferred
+    for k, (room, v, f) in enumerate(plan.ceiling_meshes()):
+        objects[f"ceiling_{k:03d}"] = ("ceiling", v, f)
+        rooms.append((f"ceiling_{k:03d}", room))
+    for z, idx in horizontal:
+        if any(abs(z - r.ceiling_z) < 0.05 for _, r in rooms):
+            used[idx] = True
+    for w in walls:
+        mid = w.origin + 0.5 * (w.u0 + w.u1) * w.direction
+        side = (0.5 * w.thickness + 0.3) * w.normal
+        probe = np.array([(mid + side)[:2], (mid - side)[:2]])
+        tops = plan.room_ceiling_at(probe)
+        w.top_z = float(np.nanmax(tops)) if np.isfinite(tops).any() else ceiling_z
+    names = {room.label: name for name, room in rooms}
+    for w in walls:
+        w.rooms = _adjacent_rooms(w, plan.label_at, names)
+    observed = [r.ceiling_z for _, r in rooms if r.inferred is None]
+    ceiling_z = max(r.ceiling_z for _, r in rooms)
+    inferred = [r for _, r in rooms if r.inferred is not None]
+    if not inferred:
+        ceiling_inferred = None
+    elif not observed:
+        ceiling_inferred = inferred[0].inferred
+    else:
+        ceiling_inferred = None  # per room: see Structure.rooms
+    return rooms, ceiling_z, ceiling_inferred
+
+
 def extract_structure(
     points: F64,
     cfg: StructureConfig,
@@ -1077,79 +1308,12 @@ def extract_structure(
         for z, idx in big
         if z > floor_z + 2.1 and (sensor_z is None or z >= sensor_z + cfg.ceiling_above_sensor_m)
     ]
-    # Manhattan snapping of wall normals
-    manhattan = False
-    yaw = 0.0
-    if vertical:
-        yaw, _ = _dominant_yaw([(n, len(idx)) for n, idx in vertical])
-        tol = np.radians(cfg.manhattan_tol_deg)
-        close = []
-        for n, _idx in vertical:
-            a = (np.arctan2(n[1], n[0]) - yaw) % (np.pi / 2)
-            close.append(min(a, np.pi / 2 - a) < tol)
-        share = sum(len(idx) for (n, idx), c in zip(vertical, close, strict=True) if c) / sum(
-            len(idx) for _, idx in vertical
-        )
-        if share >= cfg.manhattan_min_share:
-            manhattan = True
-            snapped = []
-            for (n, idx), c in zip(vertical, close, strict=True):
-                if c:
-                    a = np.arctan2(n[1], n[0])
-                    k = np.round((a - yaw) / (np.pi / 2))
-                    a2 = yaw + k * np.pi / 2
-                    n = np.array([np.cos(a2), np.sin(a2), 0.0])
-                snapped.append((n, idx))
-            vertical = snapped
-    faces: list[_Face] = []
-    short: list[tuple[_Face, npt.NDArray[np.int64]]] = []  # low faces: walls' far sides?
-    beyond: list[tuple[_Face, npt.NDArray[np.int64]]] = []  # off the floor seen: outdoors?
+    manhattan, yaw, vertical = _manhattan(vertical, cfg)
+    faces = _wall_faces(
+        vertical, points, view_origins, used, cfg, building, high, (need_top, cover_z), floor_z
+    )
     r_o = view_origins if ray_origins is None else ray_origins
     r_p = points if ray_points is None else ray_points
-    for n, idx in vertical:
-        for face in _split_face(
-            n, points[idx], cfg, None if view_origins is None else view_origins[idx]
-        ):
-            face_top, face_cover = _local_ceiling(face, high, need_top, cover_z)
-            tall = face.z1 >= face_top and face.z1 - face.z0 >= cfg.min_wall_height_m
-            mid = np.median(face.points[:, :2], axis=0)
-            inside = bool(building.contains(mid)[0])
-            low = face.z0 <= floor_z + 1.0
-            wall_like = tall and _top_coverage(face, face_cover) >= cfg.min_top_coverage
-            if not wall_like and face.u1 - face.u0 >= _LONG_FACE_M:
-                # a long face well above furniture height is a wall whose top was seen in
-                # parts only (a tilted LiDAR under a room higher than the lowest ceiling)
-                wall_like = (
-                    face.z1 >= floor_z + _ABOVE_FURNITURE_M + 0.2
-                    and _top_coverage(face, floor_z + _ABOVE_FURNITURE_M) >= cfg.min_top_coverage
-                )
-            if face.u1 - face.u0 < cfg.min_wall_length_m or not low:
-                continue
-            if not inside:
-                if wall_like and face.views is not None:
-                    beyond.append((face, idx))
-            elif wall_like:
-                faces.append(face)
-                used[idx] = True
-            else:
-                short.append((face, idx))
-    # off the floor seen, a face seen directly (not through an accepted wall) is a wall too:
-    # the far end of a room whose floor a tilted-up LiDAR hardly saw
-    bounds = [(f.normal, f.offset, f.u0, f.u1, f.z0, f.z1) for f in faces]
-    for face, idx in beyond:
-        assert face.views is not None
-        if not seen_through(face.points, face.views, bounds):
-            faces.append(face)
-            used[idx] = True
-    # a face too low to be a wall on its own is the far side of one (seen from a room only
-    # up to the sensor's reach)
-    # or the rest of one, seen lower (furniture or the sensor's reach hid its top): coplanar
-    # with a wall's face, in line with it within a doorway's width
-    tall_faces = list(faces)
-    for face, idx in short:
-        if any(_back_to_back(w, face, cfg) or _continues(w, face, cfg) for w in tall_faces):
-            faces.append(face)
-            used[idx] = True
     walls = _merge_doorways(_walls_from_faces(faces, cfg), cfg)
     if ceiling_inferred is not None:
         walls = _drop_fronts(walls)
@@ -1190,33 +1354,10 @@ def extract_structure(
             else None
         ),
     )
-    rooms: list[tuple[str, RoomModel]] = []
-    if plan.distinct:  # rooms of their own heights: one ceiling each, walls to the higher
-        for k, (room, v, f) in enumerate(plan.ceiling_meshes()):
-            objects[f"ceiling_{k:03d}"] = ("ceiling", v, f)
-            rooms.append((f"ceiling_{k:03d}", room))
-        for z, idx in horizontal:
-            if any(abs(z - r.ceiling_z) < 0.05 for _, r in rooms):
-                used[idx] = True
-        for w in walls:
-            mid = w.origin + 0.5 * (w.u0 + w.u1) * w.direction
-            side = (0.5 * w.thickness + 0.3) * w.normal
-            probe = np.array([(mid + side)[:2], (mid - side)[:2]])
-            tops = plan.room_ceiling_at(probe)
-            w.top_z = float(np.nanmax(tops)) if np.isfinite(tops).any() else ceiling_z
-        names = {room.label: name for name, room in rooms}
-        for w in walls:
-            w.rooms = _adjacent_rooms(w, plan.label_at, names)
-        observed = [r.ceiling_z for _, r in rooms if r.inferred is None]
-        ceiling_z = max(r.ceiling_z for _, r in rooms)
-        inferred = [r for _, r in rooms if r.inferred is not None]
-        if not inferred:
-            ceiling_inferred = None
-        elif not observed:
-            ceiling_inferred = inferred[0].inferred
-        else:
-            ceiling_inferred = None  # per room: see Structure.rooms
-    else:
+    rooms, ceiling_z, ceiling_inferred = _room_ceilings(
+        plan, walls, horizontal, used, objects, (ceiling_z, ceiling_inferred)
+    )
+    if not plan.distinct:
         ceil_v = np.column_stack([corners2[::-1], np.full(4, ceiling_z)])
         objects["ceiling_000"] = ("ceiling", *quad_mesh(ceil_v))
         rooms = [
@@ -1233,59 +1374,11 @@ def extract_structure(
                 ),
             )
         ]
-    n_win = n_door = 0
-    wall_names: dict[str, WallModel] = {}
-    floor_tree = cKDTree(floor_pts[:, :2]) if len(floor_pts) else None
-    for k, w in enumerate(sorted(walls, key=_wall_order)):
-        wall_names[f"wall_{k:03d}"] = w
-        w.exterior = _is_exterior(w, floor_tree)
-        top = ceiling_z if w.top_z is None else w.top_z
-        if r_o is not None:
-            w.openings = _openings(w, r_p, r_o, floor_z, top, cfg, empty_rays)
-        if path is not None:
-            w.openings = _walked_through(w, w.openings, path, floor_z, top, cfg)
-        if cfg.find_closed_doors:
-            w.closed = closed_doors(
-                w.normal,
-                w.offset,
-                w.direction,
-                (w.u0, w.u1),
-                w.thickness,
-                r_p,
-                floor_z,
-                top,
-                cfg,
-                [r for _, r in w.openings],
-            )
-            w.openings = sorted(w.openings + [("door", r) for r in w.closed], key=lambda o: o[1].u0)
-        rects = wall_rectangles(w.u0, w.u1, floor_z, top, [r for _, r in w.openings])
-        o = w.origin
-        quads = [quad_mesh(wall_quad(o, w.direction, r)) for r in rects]
-        objects[f"wall_{k:03d}"] = ("wall", *merge_meshes(quads))
-        for kind, r in w.openings:
-            if kind == "window":
-                objects[f"window_{n_win:03d}"] = (
-                    "window",
-                    *quad_mesh(wall_quad(o, w.direction, r)),
-                )
-                n_win += 1
-            elif cfg.doors_closed or any(r is c for c in w.closed):
-                objects[f"door_{n_door:03d}"] = ("door", *quad_mesh(wall_quad(o, w.direction, r)))
-                n_door += 1
+    wall_names = _wall_objects(
+        walls, objects, cfg, (floor_z, ceiling_z), floor_pts, (r_o, r_p), empty_rays, path
+    )
     walls_sorted = sorted(walls, key=_wall_order)
-    # clutter: points off the planes, inside the rooms
-    rest = ~used
-    m = cfg.clutter_margin_m
-    rest &= (points[:, 2] > floor_z + m) & (points[:, 2] < ceiling_z - m)
-    if plan.distinct:  # never above the room's own ceiling (a dropped ceiling is no furniture)
-        cand = np.flatnonzero(rest)
-        rest[cand] = points[cand, 2] < plan.ceiling_at(points[cand, :2], ceiling_z) - m
-    for w in walls:
-        dist = np.abs(points @ w.normal - w.offset)
-        u = points @ w.direction
-        rest &= ~((dist < 0.5 * w.thickness + m) & (u > w.u0 - m) & (u < w.u1 + m))
-    inside = points[:, :2] @ axes.T
-    rest &= np.all((inside > lo + 0.05) & (inside < hi - 0.05), axis=1)
+    rest = _clutter_points(points, used, walls, plan, cfg, (floor_z, ceiling_z), (axes, lo, hi))
     boxes = _clutter_boxes(
         points[rest],
         cfg,
