@@ -30,13 +30,20 @@ from scenekit.atomic import write_bytes_atomic
 from scenekit.dataset.h5 import Field, atomic_h5, set_attrs, write_fields
 from scenekit.errors import ConfigError
 from scenekit.rt.backend import import_mitsuba, import_sionna_rt
-from scenekit.rt.config import SimulationConfig
+from scenekit.rt.config import SimulationConfig, Vec3
 from scenekit.rt.obstacles import Obstacles, ObstacleState, write_scenario_json
 from scenekit.rt.sim_compute import Receivers
 from scenekit.rt.sim_scene import scene_meshes
 from scenekit.scene.model import Scene
-from scenekit.sensors.config import CameraConfig, SensorsConfig, obstacles_of, sensors_of
-from scenekit.sensors.lidar import Box, LidarTargets, scan, voxel_grid
+from scenekit.sensors.config import (
+    CameraConfig,
+    LidarConfig,
+    SensorsConfig,
+    VoxelConfig,
+    obstacles_of,
+    sensors_of,
+)
+from scenekit.sensors.lidar import Box, LidarScan, LidarTargets, scan, voxel_grid
 from scenekit.sensors.pose import extrinsics, headings, mount_position, sionna_angles
 
 __all__ = [
@@ -173,6 +180,290 @@ def _transparent_objects(model: Scene, materials: Sequence[str]) -> list[str]:
     return out
 
 
+@dataclass(frozen=True)
+class _Rig:
+    """What every sample of a capture shares: the run dir, the scene, the receivers and their
+    headings [rad], the enabled sensors, the LiDAR targets and the transmitters [m]."""
+
+    out: Path
+    scene: Any
+    rx: Receivers
+    head: npt.NDArray[np.float64]
+    cameras: list[CameraConfig]
+    lidar: LidarConfig | None
+    vox: VoxelConfig | None
+    targets: LidarTargets | None
+    tx_pos: list[Vec3]
+    obstacles: Obstacles | None
+
+
+@dataclass
+class _Samples:
+    """Per-sample outputs gathered over a capture, in sensor-row order, and wall times [s]."""
+
+    pts: list[npt.NDArray[np.float32]] = field(default_factory=list)
+    rng_m: list[npt.NDArray[np.float32]] = field(default_factory=list)
+    rings: list[npt.NDArray[np.int16]] = field(default_factory=list)
+    cols: list[npt.NDArray[np.int16]] = field(default_factory=list)
+    tgts: list[npt.NDArray[np.int32]] = field(default_factory=list)
+    origins: list[npt.NDArray[np.float64]] = field(default_factory=list)
+    grids: list[npt.NDArray[np.int8]] = field(default_factory=list)
+    ext: dict[str, list[npt.NDArray[np.float64]]] = field(default_factory=dict)
+    pngs: dict[str, list[str]] = field(default_factory=dict)
+    ob_center: list[npt.NDArray[np.float64]] = field(default_factory=list)
+    ob_vel: list[npt.NDArray[np.float64]] = field(default_factory=list)
+    images: list[Path] = field(default_factory=list)
+    timings: dict[str, list[float]] = field(default_factory=dict)
+
+    def add_scan(self, sc: LidarScan) -> None:
+        """Keep one sample's LiDAR returns."""
+        self.pts.append(sc.points)
+        self.rng_m.append(sc.range_m)
+        self.rings.append(sc.ring)
+        self.cols.append(sc.column)
+        self.tgts.append(sc.target)
+        self.origins.append(sc.origin)
+
+
+def _enabled_lidar(sensors: SensorsConfig) -> tuple[LidarConfig | None, VoxelConfig | None]:
+    """The LiDAR and the voxel grid when enabled (voxels only with a LiDAR)."""
+    lidar = sensors.lidar if sensors.lidar is not None and sensors.lidar.enabled else None
+    vox = sensors.voxels if lidar is not None and sensors.voxels is not None else None
+    if vox is not None and not vox.enabled:
+        vox = None
+    return lidar, vox
+
+
+def _lidar_targets(
+    scene: Any,
+    model: Scene,
+    lidar: LidarConfig,
+    obstacle_names: list[str],
+    timings: dict[str, list[float]],
+) -> LidarTargets:
+    """The scene meshes (obstacles left out) as LiDAR targets; times the build [s]."""
+    t0 = time.perf_counter()
+    meshes = {k: v for k, v in scene_meshes(scene).items() if k not in set(obstacle_names)}
+    targets = LidarTargets(meshes, _transparent_objects(model, lidar.transparent_materials))
+    timings["lidar_setup"] = [time.perf_counter() - t0]
+    return targets
+
+
+def _sensor_columns(sensors: SensorsConfig) -> list[str]:
+    """Manifest columns: :data:`SENSOR_COLUMNS`, then three per camera."""
+    columns = list(SENSOR_COLUMNS)
+    for c in sensors.cameras:
+        columns += camera_columns(c.name)
+    return columns
+
+
+def _scan_lidar(
+    rig: _Rig,
+    lidar: LidarConfig,
+    targets: LidarTargets,
+    i: int,
+    states: list[ObstacleState],
+    got: _Samples,
+) -> int:
+    """Cast the LiDAR (and voxelise its points) at receiver ``i``; returns the point count."""
+    t0 = time.perf_counter()
+    transparent = {m.lower() for m in lidar.transparent_materials}
+    boxes = [
+        Box.from_center(s.name, s.center, s.size, s.material.lower() in transparent) for s in states
+    ]
+    sc = scan(targets, lidar, rig.rx.positions[i], float(rig.head[i]), boxes, sample_index=i)
+    got.timings.setdefault("lidar", []).append(time.perf_counter() - t0)
+    got.add_scan(sc)
+    if rig.vox is not None:
+        t0 = time.perf_counter()
+        grid = voxel_grid(sc.points, rig.rx.positions[i], rig.tx_pos, rig.vox, float(rig.head[i]))
+        got.grids.append(grid)
+        got.timings.setdefault("voxels", []).append(time.perf_counter() - t0)
+    return len(sc.points)
+
+
+def _shoot_camera(rig: _Rig, c: CameraConfig, i: int, got: _Samples) -> dict[str, str]:
+    """Render camera ``c`` at receiver ``i`` and write its PNG; returns its manifest columns."""
+    t0 = time.perf_counter()
+    shot = render_camera(rig.scene, c, rig.rx.positions[i], float(rig.head[i]))
+    rel = f"{CAMERA_DIR}/{c.name}/rx{i:06d}.png"
+    write_bytes_atomic(rig.out / rel, _png_bytes(shot.image))
+    got.timings.setdefault(f"camera_{c.name}", []).append(time.perf_counter() - t0)
+    got.images.append(rig.out / rel)
+    got.ext[c.name].append(shot.extrinsics)
+    got.pngs[c.name].append(rel)
+    k_col, e_col = camera_columns(c.name)[1:]
+    return {f"camera_{c.name}": rel, k_col: _flat(shot.intrinsics), e_col: _flat(shot.extrinsics)}
+
+
+def _capture_sample(rig: _Rig, row: int, i: int, got: _Samples) -> dict[str, Any]:
+    """Place the obstacles at receiver ``i``'s time, then scan and render; its manifest columns."""
+    states: list[ObstacleState] = (
+        rig.obstacles.place(float(rig.rx.times[i])) if rig.obstacles is not None else []
+    )
+    got.ob_center.append(np.array([s.center for s in states]).reshape(-1, 3))
+    got.ob_vel.append(np.array([s.velocity for s in states]).reshape(-1, 3))
+    extra: dict[str, Any] = {
+        "sensor_row": row,
+        "heading_rad": float(rig.head[i]),
+        "lidar_points": 0,
+    }
+    if rig.lidar is not None and rig.targets is not None:
+        extra["lidar_points"] = _scan_lidar(rig, rig.lidar, rig.targets, i, states, got)
+    for c in rig.cameras:
+        extra.update(_shoot_camera(rig, c, i, got))
+    return extra
+
+
+def _sample_fields(
+    sel: npt.NDArray[np.int64],
+    head: npt.NDArray[np.float64],
+    obstacle_names: list[str],
+    got: _Samples,
+) -> list[Field]:
+    """Receiver index and heading per sensor row, obstacle names and states per sample."""
+    return [
+        Field("rx/index", sel, "1", "global receiver index of each sensor row", ("sample",)),
+        Field("rx/heading", head[sel], "rad", "receiver heading (about z from +x)", ("sample",)),
+        Field(
+            "obstacles/names",
+            np.array(obstacle_names or [""])[: len(obstacle_names)],
+            "1",
+            "obstacle names",
+            ("obstacle",),
+        ),
+        Field(
+            "obstacles/center",
+            np.stack(got.ob_center) if got.ob_center else np.zeros((0, 0, 3)),
+            "m",
+            "obstacle box centre at the sample time",
+            ("sample", "obstacle", "xyz"),
+        ),
+        Field(
+            "obstacles/velocity",
+            np.stack(got.ob_vel) if got.ob_vel else np.zeros((0, 0, 3)),
+            "m/s",
+            "obstacle velocity at the sample time",
+            ("sample", "obstacle", "xyz"),
+        ),
+    ]
+
+
+def _lidar_fields(got: _Samples, targets: LidarTargets, obstacle_names: list[str]) -> list[Field]:
+    """The LiDAR returns of every sample (ragged, by offsets), target names and origins."""
+    counts = np.array([len(p) for p in got.pts], dtype=np.int64)
+    return [
+        Field(
+            "lidar/offsets",
+            np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
+            "1",
+            "points of sample s are rows offsets[s]:offsets[s+1]",
+            ("sample_edge",),
+        ),
+        Field(
+            "lidar/points",
+            _cat(got.pts, np.float32, (3,)).reshape(-1, 3),
+            "m",
+            "LiDAR return in the scene frame",
+            ("point", "xyz"),
+        ),
+        Field("lidar/range", _cat(got.rng_m, np.float32), "m", "measured range", ("point",)),
+        Field("lidar/ring", _cat(got.rings, np.int16), "1", "beam index (0 lowest)", ("point",)),
+        Field(
+            "lidar/column", _cat(got.cols, np.int16), "1", "azimuth step from heading", ("point",)
+        ),
+        Field(
+            "lidar/target",
+            _cat(got.tgts, np.int32),
+            "1",
+            "index into lidar/target_names of the surface hit",
+            ("point",),
+        ),
+        Field(
+            "lidar/target_names",
+            np.array(targets.names + obstacle_names),
+            "1",
+            "scene meshes, then obstacles",
+            ("target",),
+        ),
+        Field(
+            "lidar/origin",
+            np.stack(got.origins) if got.origins else np.zeros((0, 3)),
+            "m",
+            "LiDAR position",
+            ("sample", "xyz"),
+        ),
+    ]
+
+
+def _voxel_field(grids: list[npt.NDArray[np.int8]], vox: VoxelConfig) -> Field:
+    """SMART voxel grids, one per sample."""
+    return Field(
+        "voxels/grid",
+        np.stack(grids).astype(np.int8) if grids else np.zeros((0, *vox.cells), np.int8),
+        "1",
+        "SMART voxels: 1 occupied, 0 empty, -1 tx cell, -2 rx cell",
+        ("sample", "x", "y", "z"),
+    )
+
+
+def _camera_fields(c: CameraConfig, got: _Samples) -> list[Field]:
+    """Camera ``c``'s intrinsics [px], extrinsics per sample and PNG paths."""
+    return [
+        Field(
+            f"cameras/{c.name}/intrinsics",
+            c.intrinsics(),
+            "px",
+            "pinhole matrix K (OpenCV: u right, v down)",
+            ("row", "col"),
+        ),
+        Field(
+            f"cameras/{c.name}/extrinsics",
+            np.stack(got.ext[c.name]) if got.ext[c.name] else np.zeros((0, 4, 4)),
+            "m",
+            "world -> camera 4x4 (OpenCV: x right, y down, z forward)",
+            ("sample", "row", "col"),
+        ),
+        Field(
+            f"cameras/{c.name}/png",
+            np.array(got.pngs[c.name] or [""])[: len(got.pngs[c.name])],
+            "1",
+            "PNG path relative to the run dir",
+            ("sample",),
+        ),
+    ]
+
+
+def _write_sensors_h5(
+    out: Path, sensors: SensorsConfig, fields: list[Field], compression_level: int
+) -> Path:
+    """Write ``sensors.h5`` (fields, the sensors config, each camera's settings); its path."""
+    dest = out / SENSORS_H5
+    with atomic_h5(dest) as h5:
+        set_attrs(
+            h5,
+            {
+                "sensors_json": json.dumps(sensors.model_dump(mode="json"), sort_keys=True),
+                "renderer": "sionna.rt Scene.render (Mitsuba path tracer)",
+            },
+        )
+        write_fields(h5, fields, compression_level)
+        for c in sensors.cameras:
+            set_attrs(
+                h5[f"cameras/{c.name}"],
+                {
+                    "resolution": np.array(c.resolution),
+                    "samples_per_pixel": int(c.samples_per_pixel),
+                    "horizontal_fov_deg": float(c.horizontal_fov_deg),
+                    "offset_m": np.array(c.offset_m),
+                    "yaw_deg": c.yaw_deg,
+                    "pitch_deg": c.pitch_deg,
+                    "roll_deg": c.roll_deg,
+                },
+            )
+    return dest
+
+
 def capture(
     out: Path,
     scene: Any,
@@ -196,217 +487,35 @@ def capture(
         return SensorCapture(columns=(), per_rx={}, files=files)
     sel = _selected(sensors, rx)
     head = headings(rx.positions, rx.velocities, rx.sets, sensors.heading_deg)
-    lidar = sensors.lidar if sensors.lidar is not None and sensors.lidar.enabled else None
-    vox = sensors.voxels if lidar is not None and sensors.voxels is not None else None
-    if vox is not None and not vox.enabled:
-        vox = None
+    lidar, vox = _enabled_lidar(sensors)
     obstacle_names = obstacles.names if obstacles is not None else []
-    timings: dict[str, list[float]] = {}
+    got = _Samples(
+        ext={c.name: [] for c in sensors.cameras}, pngs={c.name: [] for c in sensors.cameras}
+    )
     targets = None
     if lidar is not None:
-        t0 = time.perf_counter()
-        meshes = {k: v for k, v in scene_meshes(scene).items() if k not in set(obstacle_names)}
-        targets = LidarTargets(meshes, _transparent_objects(model, lidar.transparent_materials))
-        timings["lidar_setup"] = [time.perf_counter() - t0]
+        targets = _lidar_targets(scene, model, lidar, obstacle_names, got.timings)
     tx_pos = [t.position_m for t in cfg.transmitters]
-    columns = list(SENSOR_COLUMNS)
-    for c in sensors.cameras:
-        columns += camera_columns(c.name)
+    rig = _Rig(out, scene, rx, head, sensors.cameras, lidar, vox, targets, tx_pos, obstacles)
+    columns = _sensor_columns(sensors)
     per_rx: dict[int, dict[str, Any]] = {}
-    pts: list[npt.NDArray[np.float32]] = []
-    rng_m: list[npt.NDArray[np.float32]] = []
-    rings: list[npt.NDArray[np.int16]] = []
-    cols: list[npt.NDArray[np.int16]] = []
-    tgts: list[npt.NDArray[np.int32]] = []
-    origins: list[npt.NDArray[np.float64]] = []
-    grids: list[npt.NDArray[np.int8]] = []
-    ext: dict[str, list[npt.NDArray[np.float64]]] = {c.name: [] for c in sensors.cameras}
-    pngs: dict[str, list[str]] = {c.name: [] for c in sensors.cameras}
-    ob_center: list[npt.NDArray[np.float64]] = []
-    ob_vel: list[npt.NDArray[np.float64]] = []
-    images: list[Path] = []
     for row, i in enumerate(sel):
-        i = int(i)
-        states: list[ObstacleState] = (
-            obstacles.place(float(rx.times[i])) if obstacles is not None else []
-        )
-        ob_center.append(np.array([s.center for s in states]).reshape(-1, 3))
-        ob_vel.append(np.array([s.velocity for s in states]).reshape(-1, 3))
-        extra: dict[str, Any] = {
-            "sensor_row": row,
-            "heading_rad": float(head[i]),
-            "lidar_points": 0,
-        }
-        if lidar is not None and targets is not None:
-            t0 = time.perf_counter()
-            transparent = {m.lower() for m in lidar.transparent_materials}
-            boxes = [
-                Box.from_center(s.name, s.center, s.size, s.material.lower() in transparent)
-                for s in states
-            ]
-            sc = scan(targets, lidar, rx.positions[i], float(head[i]), boxes, sample_index=i)
-            timings.setdefault("lidar", []).append(time.perf_counter() - t0)
-            pts.append(sc.points)
-            rng_m.append(sc.range_m)
-            rings.append(sc.ring)
-            cols.append(sc.column)
-            tgts.append(sc.target)
-            origins.append(sc.origin)
-            extra["lidar_points"] = len(sc.points)
-            if vox is not None:
-                t0 = time.perf_counter()
-                grids.append(voxel_grid(sc.points, rx.positions[i], tx_pos, vox, float(head[i])))
-                timings.setdefault("voxels", []).append(time.perf_counter() - t0)
-        for c in sensors.cameras:
-            t0 = time.perf_counter()
-            shot = render_camera(scene, c, rx.positions[i], float(head[i]))
-            rel = f"{CAMERA_DIR}/{c.name}/rx{i:06d}.png"
-            write_bytes_atomic(out / rel, _png_bytes(shot.image))
-            timings.setdefault(f"camera_{c.name}", []).append(time.perf_counter() - t0)
-            images.append(out / rel)
-            ext[c.name].append(shot.extrinsics)
-            pngs[c.name].append(rel)
-            k_col, e_col = camera_columns(c.name)[1:]
-            extra[f"camera_{c.name}"] = rel
-            extra[k_col] = _flat(shot.intrinsics)
-            extra[e_col] = _flat(shot.extrinsics)
-        per_rx[i] = extra
+        per_rx[int(i)] = _capture_sample(rig, row, int(i), got)
         if progress is not None:
             progress("sensors", row + 1, len(sel))
-    fields = [
-        Field("rx/index", sel, "1", "global receiver index of each sensor row", ("sample",)),
-        Field("rx/heading", head[sel], "rad", "receiver heading (about z from +x)", ("sample",)),
-        Field(
-            "obstacles/names",
-            np.array(obstacle_names or [""])[: len(obstacle_names)],
-            "1",
-            "obstacle names",
-            ("obstacle",),
-        ),
-        Field(
-            "obstacles/center",
-            np.stack(ob_center) if ob_center else np.zeros((0, 0, 3)),
-            "m",
-            "obstacle box centre at the sample time",
-            ("sample", "obstacle", "xyz"),
-        ),
-        Field(
-            "obstacles/velocity",
-            np.stack(ob_vel) if ob_vel else np.zeros((0, 0, 3)),
-            "m/s",
-            "obstacle velocity at the sample time",
-            ("sample", "obstacle", "xyz"),
-        ),
-    ]
+    fields = _sample_fields(sel, head, obstacle_names, got)
     if lidar is not None and targets is not None:
-        counts = np.array([len(p) for p in pts], dtype=np.int64)
-        fields += [
-            Field(
-                "lidar/offsets",
-                np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
-                "1",
-                "points of sample s are rows offsets[s]:offsets[s+1]",
-                ("sample_edge",),
-            ),
-            Field(
-                "lidar/points",
-                _cat(pts, np.float32, (3,)).reshape(-1, 3),
-                "m",
-                "LiDAR return in the scene frame",
-                ("point", "xyz"),
-            ),
-            Field("lidar/range", _cat(rng_m, np.float32), "m", "measured range", ("point",)),
-            Field("lidar/ring", _cat(rings, np.int16), "1", "beam index (0 lowest)", ("point",)),
-            Field(
-                "lidar/column", _cat(cols, np.int16), "1", "azimuth step from heading", ("point",)
-            ),
-            Field(
-                "lidar/target",
-                _cat(tgts, np.int32),
-                "1",
-                "index into lidar/target_names of the surface hit",
-                ("point",),
-            ),
-            Field(
-                "lidar/target_names",
-                np.array(targets.names + obstacle_names),
-                "1",
-                "scene meshes, then obstacles",
-                ("target",),
-            ),
-            Field(
-                "lidar/origin",
-                np.stack(origins) if origins else np.zeros((0, 3)),
-                "m",
-                "LiDAR position",
-                ("sample", "xyz"),
-            ),
-        ]
+        fields += _lidar_fields(got, targets, obstacle_names)
         if vox is not None:
-            fields.append(
-                Field(
-                    "voxels/grid",
-                    np.stack(grids).astype(np.int8)
-                    if grids
-                    else np.zeros((0, *vox.cells), np.int8),
-                    "1",
-                    "SMART voxels: 1 occupied, 0 empty, -1 tx cell, -2 rx cell",
-                    ("sample", "x", "y", "z"),
-                )
-            )
+            fields.append(_voxel_field(got.grids, vox))
     for c in sensors.cameras:
-        fields += [
-            Field(
-                f"cameras/{c.name}/intrinsics",
-                c.intrinsics(),
-                "px",
-                "pinhole matrix K (OpenCV: u right, v down)",
-                ("row", "col"),
-            ),
-            Field(
-                f"cameras/{c.name}/extrinsics",
-                np.stack(ext[c.name]) if ext[c.name] else np.zeros((0, 4, 4)),
-                "m",
-                "world -> camera 4x4 (OpenCV: x right, y down, z forward)",
-                ("sample", "row", "col"),
-            ),
-            Field(
-                f"cameras/{c.name}/png",
-                np.array(pngs[c.name] or [""])[: len(pngs[c.name])],
-                "1",
-                "PNG path relative to the run dir",
-                ("sample",),
-            ),
-        ]
-    dest = out / SENSORS_H5
-    with atomic_h5(dest) as h5:
-        set_attrs(
-            h5,
-            {
-                "sensors_json": json.dumps(sensors.model_dump(mode="json"), sort_keys=True),
-                "renderer": "sionna.rt Scene.render (Mitsuba path tracer)",
-            },
-        )
-        write_fields(h5, fields, cfg.output.compression_level)
-        for c in sensors.cameras:
-            set_attrs(
-                h5[f"cameras/{c.name}"],
-                {
-                    "resolution": np.array(c.resolution),
-                    "samples_per_pixel": int(c.samples_per_pixel),
-                    "horizontal_fov_deg": float(c.horizontal_fov_deg),
-                    "offset_m": np.array(c.offset_m),
-                    "yaw_deg": c.yaw_deg,
-                    "pitch_deg": c.pitch_deg,
-                    "roll_deg": c.roll_deg,
-                },
-            )
-    files.append(dest)
+        fields += _camera_fields(c, got)
+    files.append(_write_sensors_h5(out, sensors, fields, cfg.output.compression_level))
     return SensorCapture(
         columns=tuple(columns),
         per_rx=per_rx,
         files=files,
-        images=images,
-        timings=timings,
+        images=got.images,
+        timings=got.timings,
         n_samples=len(sel),
     )

@@ -108,21 +108,32 @@ def set_receivers(scene: Any, rx: Receivers, index: npt.NDArray[np.int64]) -> No
 _RX_TX_PATH = ("rx", "tx", "path")
 
 
-def compute_shard(
-    scene: Any,
-    solver: Any,
-    cfg: SimulationConfig,
-    rx: Receivers,
-    index: npt.NDArray[np.int64],
-    codebook: Codebook | None,
-    names: list[str],
-) -> list[Field]:
-    """Trace the receivers ``rx[index]`` in one solver call; paths, CIR, CFR, taps, beams, summary.
+@dataclass(frozen=True)
+class _PathArrays:
+    """The traced paths as numpy: gains a [rx, rx_ant, tx, tx_ant, path], delays tau [s],
+    validity, interaction types and object indices per bounce (into ``names``, -1 none)."""
 
-    ``names`` are the scene's object names in the order used for ``/paths/objects``.
-    """
-    set_receivers(scene, rx, index)
-    paths = solver(scene, **solver_kwargs(cfg))
+    a: npt.NDArray[np.complex64]
+    tau: npt.NDArray[np.float32]
+    valid: npt.NDArray[np.bool_]
+    inter: npt.NDArray[np.uint32]
+    obj_idx: npt.NDArray[np.int32]
+
+
+@dataclass(frozen=True)
+class _Responses:
+    """CIR coefficients and delays [s], subcarrier offsets [Hz], CFR; sampling [Hz] and steps."""
+
+    cir_a: Any
+    cir_tau: Any
+    freqs: npt.NDArray[np.float64]
+    h: npt.NDArray[np.complex64]
+    fs: float
+    nt: int
+
+
+def _path_arrays(scene: Any, paths: Any, names: list[str]) -> _PathArrays:
+    """Gains, delays, validity and interactions of ``paths``; object ids mapped onto ``names``."""
     a_re, a_im = paths.a
     a = (_np(a_re) + 1j * _np(a_im)).astype(np.complex64)  # [rx, rx_ant, tx, tx_ant, path]
     tau = _np(paths.tau).astype(np.float32)
@@ -133,6 +144,11 @@ def compute_shard(
     obj_idx = np.full(ids.shape, -1, dtype=np.int32)
     for oid, k in pos_of.items():
         obj_idx[ids == oid] = k
+    return _PathArrays(a, tau, valid, inter, obj_idx)
+
+
+def _responses(paths: Any, cfg: SimulationConfig) -> _Responses:
+    """Sionna's CIR and CFR of ``paths`` at the configured sampling and subcarriers."""
     c = cfg.cir
     fs, nt = float(c.sampling_frequency_hz), int(c.num_time_steps)
     cir_a, cir_tau = paths.cir(
@@ -150,9 +166,12 @@ def compute_shard(
         normalize_delays=c.normalize_delays,
         out_type="numpy",
     ).astype(np.complex64)
-    stats = path_stats(a, tau, valid, inter)
-    tx_power_dbm = np.array([t.power_dbm for t in cfg.transmitters])
-    f: list[Field] = [
+    return _Responses(cir_a, cir_tau, freqs, h, fs, nt)
+
+
+def _receiver_fields(rx: Receivers, index: npt.NDArray[np.int64]) -> list[Field]:
+    """Index, position [m], velocity [m/s], time [s] and set of the shard's receivers."""
+    return [
         Field("rx/index", index.astype(np.int64), "1", "global receiver index", ("rx",)),
         Field(
             "rx/position",
@@ -170,15 +189,21 @@ def compute_shard(
         ),
         Field("rx/time", rx.times[index], "s", "sample time along the trajectory", ("rx",)),
         Field("rx/set", np.array([rx.sets[i] for i in index]), "1", "receiver set name", ("rx",)),
+    ]
+
+
+def _path_fields(paths: Any, arr: _PathArrays) -> list[Field]:
+    """Per-path gains, delays [s], angles [rad], Doppler [Hz], interactions and objects hit."""
+    return [
         Field(
             "paths/a",
-            a,
+            arr.a,
             "1",
             "complex path gain (per antenna pair)",
             ("rx", "rx_ant", "tx", "tx_ant", "path"),
         ),
-        Field("paths/tau", tau, "s", "absolute path delay", _RX_TX_PATH),
-        Field("paths/valid", valid, "1", "path exists (false: padding)", _RX_TX_PATH),
+        Field("paths/tau", arr.tau, "s", "absolute path delay", _RX_TX_PATH),
+        Field("paths/valid", arr.valid, "1", "path exists (false: padding)", _RX_TX_PATH),
         Field(
             "paths/theta_t",
             _np(paths.theta_t).astype(np.float32),
@@ -216,35 +241,53 @@ def compute_shard(
         ),
         Field(
             "paths/interactions",
-            inter,
+            arr.inter,
             "1",
             "interaction type per bounce (0 none, 1 specular, 2 diffuse, 4 refraction, 8 diffraction)",
             ("depth", "rx", "tx", "path"),
         ),
         Field(
             "paths/objects",
-            obj_idx,
+            arr.obj_idx,
             "1",
             "index into /scene/object_names of the object hit per bounce (-1 none)",
             ("depth", "rx", "tx", "path"),
         ),
+    ]
+
+
+def _response_fields(resp: _Responses) -> list[Field]:
+    """CIR coefficients, delays [s] and sample times [s]; CFR and its subcarriers [Hz]."""
+    return [
         Field(
             "cir/a",
-            np.asarray(cir_a).astype(np.complex64),
+            np.asarray(resp.cir_a).astype(np.complex64),
             "1",
             "baseband CIR coefficients",
             ("rx", "rx_ant", "tx", "tx_ant", "path", "time"),
         ),
-        Field("cir/tau", np.asarray(cir_tau).astype(np.float32), "s", "CIR delays", _RX_TX_PATH),
-        Field("cir/time", np.arange(nt) / fs, "s", "CIR sample times", ("time",)),
+        Field(
+            "cir/tau", np.asarray(resp.cir_tau).astype(np.float32), "s", "CIR delays", _RX_TX_PATH
+        ),
+        Field("cir/time", np.arange(resp.nt) / resp.fs, "s", "CIR sample times", ("time",)),
         Field(
             "cfr/H",
-            h,
+            resp.h,
             "1",
             "channel frequency response",
             ("rx", "rx_ant", "tx", "tx_ant", "time", "subcarrier"),
         ),
-        Field("cfr/frequency", freqs, "Hz", "subcarrier offset from the carrier", ("subcarrier",)),
+        Field(
+            "cfr/frequency", resp.freqs, "Hz", "subcarrier offset from the carrier", ("subcarrier",)
+        ),
+    ]
+
+
+def _summary_fields(arr: _PathArrays, cfg: SimulationConfig) -> list[Field]:
+    """Per rx/tx pair: LoS, path count, path gain [dB], rx power [dBm], delay spread [s], K [dB]."""
+    stats = path_stats(arr.a, arr.tau, arr.valid, arr.inter)
+    tx_power_dbm = np.array([t.power_dbm for t in cfg.transmitters])
+    return [
         Field("summary/los", stats.los, "1", "a line-of-sight path exists", ("rx", "tx")),
         Field("summary/n_paths", stats.n_paths, "1", "number of valid paths", ("rx", "tx")),
         Field("summary/path_gain_db", stats.path_gain_db, "dB", "total path gain", ("rx", "tx")),
@@ -270,76 +313,110 @@ def compute_shard(
             ("rx", "tx"),
         ),
     ]
+
+
+def _vertices_field(paths: Any) -> Field:
+    """Interaction points [m] per bounce."""
+    return Field(
+        "paths/vertices",
+        _np(paths.vertices).astype(np.float32),
+        "m",
+        "interaction points per bounce",
+        ("depth", "rx", "tx", "path", "xyz"),
+    )
+
+
+def _tap_fields(paths: Any, cfg: SimulationConfig, resp: _Responses) -> list[Field]:
+    """Sionna's channel taps at the scene bandwidth, and their lags (1/bandwidth units)."""
+    taps = paths.taps(
+        bandwidth=float(cfg.bandwidth_hz),
+        l_min=int(cfg.taps.l_min),
+        l_max=int(cfg.taps.l_max),
+        sampling_frequency=resp.fs if resp.nt > 1 else None,
+        num_time_steps=resp.nt,
+        normalize_delays=cfg.cir.normalize_delays,
+        out_type="numpy",
+    )
+    return [
+        Field(
+            "taps/h",
+            np.asarray(taps).astype(np.complex64),
+            "1",
+            "channel taps (sinc filter)",
+            ("rx", "rx_ant", "tx", "tx_ant", "time", "lag"),
+        ),
+        Field(
+            "taps/lag",
+            np.arange(cfg.taps.l_min, cfg.taps.l_max + 1),
+            "1",
+            "tap index (1/bandwidth units)",
+            ("lag",),
+        ),
+    ]
+
+
+def _beam_fields(h: npt.NDArray[np.complex64], codebook: Codebook, top_k_beams: int) -> list[Field]:
+    """Gain [dB] of every transmit beam over the CFR ``h``, and the strongest beams."""
+    p = beam_powers(h, codebook.weights)
+    with np.errstate(divide="ignore"):
+        p_db = 10 * np.log10(p)
+    return [
+        Field(
+            "beams/gain_db",
+            p_db,
+            "dB",
+            "received power gain per transmit beam",
+            ("rx", "tx", "beam"),
+        ),
+        Field(
+            "summary/best_beam",
+            np.argmax(p, axis=-1).astype(np.int32),
+            "1",
+            "strongest beam",
+            ("rx", "tx"),
+        ),
+        Field(
+            "summary/top_beams",
+            top_k(p, top_k_beams),
+            "1",
+            "strongest beams, best first",
+            ("rx", "tx", "k"),
+        ),
+        Field(
+            "summary/best_beam_gain_db",
+            p_db.max(axis=-1),
+            "dB",
+            "gain of the strongest beam",
+            ("rx", "tx"),
+        ),
+    ]
+
+
+def compute_shard(
+    scene: Any,
+    solver: Any,
+    cfg: SimulationConfig,
+    rx: Receivers,
+    index: npt.NDArray[np.int64],
+    codebook: Codebook | None,
+    names: list[str],
+) -> list[Field]:
+    """Trace the receivers ``rx[index]`` in one solver call; paths, CIR, CFR, taps, beams, summary.
+
+    ``names`` are the scene's object names in the order used for ``/paths/objects``.
+    """
+    set_receivers(scene, rx, index)
+    paths = solver(scene, **solver_kwargs(cfg))
+    arr = _path_arrays(scene, paths, names)
+    resp = _responses(paths, cfg)
+    summary = _summary_fields(arr, cfg)
+    f = [*_receiver_fields(rx, index), *_path_fields(paths, arr), *_response_fields(resp), *summary]
     if cfg.output.store_vertices:
-        f.append(
-            Field(
-                "paths/vertices",
-                _np(paths.vertices).astype(np.float32),
-                "m",
-                "interaction points per bounce",
-                ("depth", "rx", "tx", "path", "xyz"),
-            )
-        )
+        f.append(_vertices_field(paths))
     if cfg.taps.enabled:
-        taps = paths.taps(
-            bandwidth=float(cfg.bandwidth_hz),
-            l_min=int(cfg.taps.l_min),
-            l_max=int(cfg.taps.l_max),
-            sampling_frequency=fs if nt > 1 else None,
-            num_time_steps=nt,
-            normalize_delays=c.normalize_delays,
-            out_type="numpy",
-        )
-        f += [
-            Field(
-                "taps/h",
-                np.asarray(taps).astype(np.complex64),
-                "1",
-                "channel taps (sinc filter)",
-                ("rx", "rx_ant", "tx", "tx_ant", "time", "lag"),
-            ),
-            Field(
-                "taps/lag",
-                np.arange(cfg.taps.l_min, cfg.taps.l_max + 1),
-                "1",
-                "tap index (1/bandwidth units)",
-                ("lag",),
-            ),
-        ]
+        f += _tap_fields(paths, cfg, resp)
     if codebook is not None:
-        p = beam_powers(h, codebook.weights)
-        with np.errstate(divide="ignore"):
-            p_db = 10 * np.log10(p)
-        f += [
-            Field(
-                "beams/gain_db",
-                p_db,
-                "dB",
-                "received power gain per transmit beam",
-                ("rx", "tx", "beam"),
-            ),
-            Field(
-                "summary/best_beam",
-                np.argmax(p, axis=-1).astype(np.int32),
-                "1",
-                "strongest beam",
-                ("rx", "tx"),
-            ),
-            Field(
-                "summary/top_beams",
-                top_k(p, cfg.beams.top_k),
-                "1",
-                "strongest beams, best first",
-                ("rx", "tx", "k"),
-            ),
-            Field(
-                "summary/best_beam_gain_db",
-                p_db.max(axis=-1),
-                "dB",
-                "gain of the strongest beam",
-                ("rx", "tx"),
-            ),
-        ]
+        f += _beam_fields(resp.h, codebook, cfg.beams.top_k)
     return f
 
 
