@@ -131,6 +131,20 @@ def check_structure(
         )
     if structure.ceiling_inferred is not None:
         found.append(("RC003", structure.ceiling_inferred))
+    else:
+        guessed = [(name, r) for name, r in structure.rooms if r.inferred is not None]
+        if guessed:  # some rooms' ceilings seen, these not: the radio map under them is a guess
+            area = sum(r.area_m2 for _, r in guessed)
+            total = sum(r.area_m2 for _, r in structure.rooms)
+            names = ", ".join(f"{name} at {r.ceiling_z:.2f} m" for name, r in guessed)
+            found.append(
+                (
+                    "RC003",
+                    f"no ceiling plane seen over {len(guessed)} of {len(structure.rooms)} rooms "
+                    f"({area:.0f} of {total:.0f} m^2): {names}, from their wall tops or "
+                    "storey_height_prior_m",
+                )
+            )
     if not structure.walls:
         found.append(
             (

@@ -87,6 +87,36 @@ def test_default_mount_sees_its_ceiling(small_scene: tuple[Path, ReconstructResu
     assert result.plausibility == []
 
 
+def test_rooms_whose_ceiling_was_not_seen_are_named(
+    small_scene: tuple[Path, ReconstructResult],
+) -> None:
+    """One room's ceiling seen, another's inferred (a level LiDAR in a tall corridor): the
+    storey is not "observed", RC003 names the inferred rooms and their share of the floor."""
+    from scenekit.scan.rooms import RoomModel
+
+    _, result = small_scene
+    path = result.alignment.sensor_poses()[:, :3, 3]
+    seen = RoomModel(1, 30.0, 2.95, None, 0.6, 0.5, 2.8)
+    guessed = RoomModel(2, 10.0, 2.70, "no ceiling plane seen over this room", 0.0, 0.5, 1.4)
+    mixed = dataclasses.replace(
+        result.structure,
+        ceiling_inferred=None,
+        rooms=[("ceiling_000", seen), ("ceiling_001", guessed)],
+    )
+    found = {
+        f.code: f for f in check_structure(mixed, path, len(result.cloud), PlausibilityConfig())
+    }
+    assert found["RC003"].level == "warning"
+    assert found["RC003"].message == (
+        "no ceiling plane seen over 1 of 2 rooms (10 of 40 m^2): ceiling_001 at 2.70 m, "
+        "from their wall tops or storey_height_prior_m"
+    )
+    every = dataclasses.replace(mixed, rooms=[("ceiling_000", seen)])
+    assert "RC003" not in {
+        f.code for f in check_structure(every, path, len(result.cloud), PlausibilityConfig())
+    }
+
+
 def test_gate_flags_an_implausible_twin(small_scene: tuple[Path, ReconstructResult]) -> None:
     """The old failure: a ceiling at table height over a 0.9 m sensor, then a wall-less twin."""
     _, result = small_scene
