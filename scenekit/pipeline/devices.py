@@ -8,7 +8,7 @@ from typing import Any
 from scenekit.pipeline.config import PipelineConfig
 from scenekit.rt.config import SimulationConfig
 
-__all__ = ["devices_config", "points_inside"]
+__all__ = ["devices_config", "points_inside", "transmitters_over_ceilings"]
 
 
 def _closed_meshes(scene_dir: Path) -> list[tuple[str, Any]]:
@@ -107,3 +107,54 @@ def devices_config(
     if not changed:
         return sim, []
     return sim.model_copy(update={"receivers": sets}), dropped
+
+
+def transmitters_over_ceilings(scene_dir: Path, sim: SimulationConfig) -> list[str]:
+    """One line per transmitter that lies at or above the ceiling over it in a scene dir.
+
+    A twin's ceiling is often inferred (a level LiDAR rarely sees it): put below an access
+    point hung under the real one, it leaves the transmitter radiating from the void over
+    the room, and the radio map under it is no twin of the site.
+    """
+    import numpy as np
+
+    from scenekit.scene.mesh_io import read_mesh
+    from scenekit.scene.scenedir import read_scene_dir
+
+    ceilings = []
+    for obj in read_scene_dir(scene_dir).objects:
+        if obj.category == "ceiling":
+            v, f = read_mesh(scene_dir / obj.mesh)
+            why = obj.evidence.inferred if obj.evidence is not None else None
+            ceilings.append((obj.name, v.astype(np.float64)[f], why))
+    lines: list[str] = []
+    for tx in sim.transmitters:
+        p = np.asarray(tx.position_m, dtype=np.float64)
+        for name, tri, why in ceilings:
+            z = _height_over(tri, p[:2])
+            if z is not None and p[2] >= z - 0.05:
+                seen = f"inferred: {why}" if why else "observed"
+                lines.append(
+                    f'transmitter "{tx.name}" at {p[2]:.2f} m is at or above {name} at '
+                    f"{z:.2f} m over it ({seen})"
+                )
+                break
+    return lines
+
+
+def _height_over(tri: Any, xy: Any) -> float | None:
+    """Height [m] of the triangles ``tri`` (m, 3, 3) over the point ``xy``, or None."""
+    import numpy as np
+
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    v0, v1, v2 = (b - a)[:, :2], (c - a)[:, :2], xy[None, :] - a[:, :2]
+    den = v0[:, 0] * v1[:, 1] - v1[:, 0] * v0[:, 1]
+    ok = np.abs(den) > 1e-12
+    den = np.where(ok, den, 1.0)
+    s = (v2[:, 0] * v1[:, 1] - v1[:, 0] * v2[:, 1]) / den
+    t = (v0[:, 0] * v2[:, 1] - v2[:, 0] * v0[:, 1]) / den
+    inside = ok & (s >= 0) & (t >= 0) & (s + t <= 1)
+    if not inside.any():
+        return None
+    k = int(np.flatnonzero(inside)[0])
+    return float(a[k, 2] + s[k] * (b[k, 2] - a[k, 2]) + t[k] * (c[k, 2] - a[k, 2]))

@@ -97,6 +97,7 @@ def run(
     stages.materials(state)
     # receivers inside closed objects of the twin or the GT scene are dropped from both
     sim_cfg, n_dropped = stages.devices(state)
+    plausibility += stages.transmitter_gate(state, sim_cfg)
     stages.lint(state)
     stages.simulate(state, sim_cfg, n_dropped)
     fidelity: dict[str, Any] | None = None

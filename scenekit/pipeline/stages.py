@@ -48,6 +48,7 @@ __all__ = [
     "reconstruct",
     "report",
     "simulate",
+    "transmitter_gate",
 ]
 
 _RANK = {"error": 2, "warning": 1, "note": 0}
@@ -150,6 +151,35 @@ def plausibility_gate(recon_dir: Path) -> list[dict[str, str]]:
             "ignore/level configure the checks",
         )
     return findings
+
+
+def transmitter_gate(run: RunState, sim_cfg: SimulationConfig) -> list[dict[str, str]]:
+    """RC011 for each transmitter at or above the twin's ceiling over it (at its configured
+    level: an ``error`` stops the run before simulating); written to
+    ``OUT/transmitter_checks.json`` for the report."""
+    from scenekit.pipeline.devices import transmitters_over_ceilings
+    from scenekit.scan.plausibility import findings
+
+    lines = transmitters_over_ceilings(run.twin, sim_cfg)
+    found = [
+        f.to_json()
+        for f in findings([("RC011", line) for line in lines], run.cfg.reconstruct.plausibility)
+    ]
+    path = run.out / "transmitter_checks.json"
+    if found:
+        write_json(path, found)
+    else:
+        path.unlink(missing_ok=True)
+    errors = [f for f in found if f["level"] == "error"]
+    if errors:
+        raise PlausibilityError(
+            f"{errors[0]['code']} {errors[0]['title']}: {errors[0]['message']}",
+            errors,
+            path=path,
+            hint="lower the transmitter, or give the rooms their real height "
+            "(reconstruct.structure.storey_height_prior_m)",
+        )
+    return found
 
 
 def materials(run: RunState) -> None:

@@ -341,6 +341,10 @@ def _read_run(out: Path, bundle: Path, config: PipelineConfig) -> _Run:
 
     recon = _read_json(out / "reconstruct" / "report.json") or {}
     plausibility = [f for f in recon.get("plausibility") or [] if isinstance(f, dict)]
+    # and the pipeline's own check of the transmitters against the twin's ceilings (RC011)
+    plausibility += [
+        f for f in _read_json(out / "transmitter_checks.json") or [] if isinstance(f, dict)
+    ]
     twin_scene = _read_json(out / "twin" / "scene.json")
     lint = _read_json(out / "lint.json") or {}
     fid = _read_json(out / "fidelity" / "fidelity.json")

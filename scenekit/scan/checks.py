@@ -33,5 +33,6 @@ CHECKS: dict[str, Check] = {
         Check("RC008", "warning", "no window or door found in any wall"),
         Check("RC009", "warning", "implausible storey height"),
         Check("RC010", "error", "no storey structure: outdoor or airborne capture, or one object"),
+        Check("RC011", "warning", "transmitter at or above the twin's ceiling"),
     )
 }

@@ -25,6 +25,7 @@ __all__ = [
     "PlausibilityFinding",
     "check_structure",
     "errors_of",
+    "findings",
     "no_storey_reason",
 ]
 
@@ -201,6 +202,11 @@ def check_structure(
         found.append(
             ("RC009", f"floor to ceiling {height:.2f} m (expected 2.0-12.0 m for a storey)")
         )
+    return findings(found, cfg)
+
+
+def findings(found: list[tuple[str, str]], cfg: PlausibilityConfig) -> list[PlausibilityFinding]:
+    """(code, message) pairs as findings at their configured levels (ignored codes dropped)."""
     out: list[PlausibilityFinding] = []
     for code, message in found:
         if code in cfg.ignore:

@@ -168,6 +168,33 @@ def test_run_stops_before_simulating_an_implausible_twin(
     assert not (out / "dataset").exists() and not (out / "twin").exists()
 
 
+def test_transmitter_over_an_inferred_ceiling(level_bundle: Path, tmp_path: Path) -> None:
+    """An access point hung at 2.9 m, over the level scan's ceiling inferred at 2.69 m (truth
+    2.6 m): the twin would have it radiating from above the room. RC011 says so; at level
+    error it stops the run before simulating."""
+    import copy
+
+    from scenekit.pipeline import run
+    from scenekit.pipeline.devices import transmitters_over_ceilings
+    from scenekit.rt.config import SimulationConfig
+
+    sim = copy.deepcopy(tiny_config()["simulate"])
+    sim["transmitters"][0]["position_m"] = [2.0, 1.0, 2.9]
+    cfg = tiny_config(
+        simulate=sim,
+        reconstruct={"plausibility": {"level": {"RC011": "error"}}},
+        fidelity={"enabled": False},
+    )
+    out = tmp_path / "run"
+    with pytest.raises(PlausibilityError, match=r'RC011 .*"ap" at 2.90 m is at or above') as info:
+        run(level_bundle, cfg, out)
+    assert "inferred: no ceiling plane seen" in info.value.findings[0]["message"]
+    assert not (out / "dataset").exists()
+    # under the ceiling (the tiny config's 2.3 m) nothing is said
+    low = SimulationConfig.model_validate(tiny_config()["simulate"])
+    assert transmitters_over_ceilings(out / "twin", low) == []
+
+
 def test_cli_run_prints_the_check_and_exits_1(level_bundle: Path, tmp_path: Path) -> None:
     from typer.testing import CliRunner
 
