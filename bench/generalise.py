@@ -195,6 +195,12 @@ def one_run(
     twin = work / f"t{seed}_{mount}"
     assign(scene, twin, keep_source=False)
     walls = twin_walls(twin)
+    # would `scenekit run` warn that the access point hangs over the twin's ceiling (RC011)?
+    from scenekit.pipeline.devices import transmitters_over_ceilings
+    from scenekit.rt.config import SimulationConfig
+
+    sim = SimulationConfig.model_validate(devices(seed, quick))
+    row["rc011"] = bool(transmitters_over_ceilings(twin, sim))
     agreement = wall_material_agreement(doc, [(m, v) for m, v, _ in walls], align)
     row["wall_material"] = agreement["agreement"]
     row["wall_confusion"] = agreement["confusion"]
@@ -381,6 +387,12 @@ def summary(rows: list[dict[str, Any]]) -> str:
             continue
         p10, med, p90 = np.percentile(vals, [10, 50, 90])
         lines.append(f"{label:32s} {med:9.3f} {p10:9.3f} {p90:9.3f} {len(vals):4d}")
+    # the runs RC011 warns about (the access point over the twin's ceiling) and the others
+    for flag, label in ((True, "path-gain RMSE, RC011 warns"), (False, "path-gain RMSE, no RC011")):
+        pg = [r["pg_rmse_db"] for r in rows if r.get("rc011") is flag and "pg_rmse_db" in r]
+        if pg:
+            p10, med, p90 = np.percentile(np.array(pg, dtype=np.float64), [10, 50, 90])
+            lines.append(f"{label:32s} {med:9.3f} {p10:9.3f} {p90:9.3f} {len(pg):4d}")
     return "\n".join(lines)
 
 
