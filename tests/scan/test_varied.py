@@ -253,10 +253,13 @@ def test_level_mount_twin(varied_bundle: Path, tmp_path: Path) -> None:
         assert room.wall_top_z is None or room.ceiling_z >= room.wall_top_z - 0.15
     ceilings = [o for o in got["scene"].objects if o.category == "ceiling"]
     assert ceilings and all(o.evidence and o.evidence.inferred for o in ceilings)
+    # openings match by overlap (IoU >= 0.5); corner accuracy is scored apart
     doors = got["openings"]["door"]
-    assert doors["recall"] >= 0.5 and doors["precision"] >= 0.8  # measured 0.56 / 1.0
+    assert doors["recall"] >= 0.5 and doors["precision"] >= 0.9  # measured 0.56 / 1.0
     windows = got["openings"]["window"]
-    assert windows["found"] >= 5  # from empty rays (0 before); corners: the top is not seen
+    # from empty rays and the band under the view's top: measured 0.47 / 0.88 (corners 0.14:
+    # the heads are never seen and put at door height)
+    assert windows["recall"] >= 0.4 and windows["precision"] >= 0.8
 
 
 @pytest.fixture(scope="module")
@@ -281,6 +284,15 @@ def test_tilted_mount_per_room_ceilings(tilted: tuple[Path, dict[str, Any]]) -> 
     assert got["fscore_5cm"] > 0.6  # measured 0.78
     # the recessed door (its leaf 10 cm inside the partition) is found although no ray passes
     assert got["openings"]["door_recall_by_leaf"]["recessed"] == 1.0
+    doors, windows = got["openings"]["door"], got["openings"]["window"]
+    assert doors["recall"] >= 0.8 and doors["precision"] >= 0.9  # measured 0.89 / 1.0
+    assert doors["corners_ok"] >= 0.8  # measured 0.88
+    assert windows["recall"] >= 0.6 and windows["precision"] >= 0.7  # measured 0.67 / 0.77
+    # the 5.6 m room's ceiling is out of view: inferred, and said so by name
+    inferred = [name for name, r in got["result"].structure.rooms if r.inferred is not None]
+    assert inferred and "RC003" in got["plausibility"]
+    rc003 = next(f for f in got["result"].plausibility if f.code == "RC003")
+    assert all(name in rc003.message for name in inferred), rc003.message
 
 
 def test_tilted_mount_materials_from_evidence(tilted: tuple[Path, dict[str, Any]]) -> None:
