@@ -19,7 +19,7 @@ from scipy import ndimage
 
 from scenekit.scan.geometry import F64
 
-__all__ = ["Footprint"]
+__all__ = ["Footprint", "column_bottoms", "seen_through"]
 
 
 class Footprint:
@@ -74,28 +74,49 @@ class Footprint:
         return out
 
 
+_COLUMN_M = 0.25  # width of the columns a face's lowest point is taken in [m]
+
+
+def column_bottoms(points: F64, normal: F64, u0: float) -> F64:
+    """The lowest point [m] of a wall face's ``points`` (M,3) in each ``_COLUMN_M`` column
+    along ``u = (-n_y, n_x, 0)`` from ``u0``; ``inf`` where a column holds no point.
+
+    A doorway is a column empty down to the floor (its lowest point is the lintel, or none);
+    under a window the wall below the sill was seen.
+    """
+    u = points @ np.array([-normal[1], normal[0], 0.0])
+    cols = np.floor((u - u0) / _COLUMN_M).astype(np.int64)
+    cols = np.clip(cols, 0, None)
+    out = np.full(int(cols.max()) + 1 if len(cols) else 0, np.inf)
+    np.minimum.at(out, cols, points[:, 2])
+    return out
+
+
 def seen_through(
     points: F64,
     views: F64,
-    faces: list[tuple[F64, float, float, float, float, float]],
+    faces: list[tuple[F64, float, float, float, float, float, F64]],
     *,
     sample: int = 200,
     clear_m: float = 0.05,
+    below_m: float = 0.1,
 ) -> bool:
     """Whether most rays from ``views`` to ``points`` (M,3) [m] cross one of ``faces`` first.
 
-    ``faces`` are accepted wall faces as (unit horizontal normal, offset, u0, u1, z0, z1):
-    the plane ``n . p = offset`` bounded along ``u = (-n_y, n_x, 0)`` and in z. A surface
-    seen through such a face (through a window: a facade across the street) lies outside
-    the building; one seen directly is inside, however little floor was seen in front of it.
-    A ray crossing within ``clear_m`` of its end does not count (the surface is that face).
+    ``faces`` are accepted wall faces as (unit horizontal normal, offset, u0, u1, z0, z1,
+    bottoms): the plane ``n . p = offset`` bounded along ``u = (-n_y, n_x, 0)`` and in z, and
+    its :func:`column_bottoms`. A surface seen through such a face (through a window: a
+    facade across the street) lies outside the building; one seen directly is inside, however
+    little floor was seen in front of it. A ray crossing within ``clear_m`` of its end does
+    not count (the surface is that face), nor one crossing more than ``below_m`` under the
+    lowest point of its column: it went through a doorway, into the next room.
     """
     if not faces or not len(points):
         return False
     step = max(1, len(points) // sample)
     p, o = points[::step], views[::step]
     crossed = np.zeros(len(p), dtype=bool)
-    for n, off, u0, u1, z0, z1 in faces:
+    for n, off, u0, u1, z0, z1, bottoms in faces:
         s_o = o @ n - off
         s_p = p @ n - off
         hit = (np.sign(s_o) != np.sign(s_p)) & (np.abs(s_p) > clear_m)
@@ -105,5 +126,7 @@ def seen_through(
         x = o[hit] + t[:, None] * (p[hit] - o[hit])
         u = x @ np.array([-n[1], n[0], 0.0])
         inside = (u >= u0) & (u <= u1) & (x[:, 2] >= z0) & (x[:, 2] <= z1)
-        crossed[np.flatnonzero(hit)[inside]] = True
+        col = np.clip(np.floor((u - u0) / _COLUMN_M).astype(np.int64), 0, max(len(bottoms) - 1, 0))
+        solid = x[:, 2] >= (bottoms[col] if len(bottoms) else np.inf) - below_m
+        crossed[np.flatnonzero(hit)[inside & solid]] = True
     return bool(crossed.mean() > 0.5)

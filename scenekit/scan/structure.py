@@ -18,7 +18,7 @@ Steps (thresholds in :class:`~scenekit.scan.config.StructureConfig`):
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -27,7 +27,7 @@ from scipy.spatial import cKDTree
 
 from scenekit.scan.closed_doors import closed_doors
 from scenekit.scan.config import StructureConfig
-from scenekit.scan.footprint import Footprint, seen_through
+from scenekit.scan.footprint import Footprint, column_bottoms, seen_through
 from scenekit.scan.geometry import (
     F64,
     I64,
@@ -302,6 +302,85 @@ def _is_exterior(wall: WallModel, floor: cKDTree | None, probe_m: float = 0.6) -
     if max(sides) < 0.2:
         return None
     return min(sides) < 0.2
+
+
+def _split_at_shell(
+    walls: list[WallModel],
+    floor: cKDTree | None,
+    cfg: StructureConfig,
+    *,
+    min_run_m: float = 1.0,
+    step_m: float = 0.25,
+    probe_m: float = 0.6,
+) -> list[WallModel]:
+    """Split a wall measured from both sides where an end of it runs on as the building's shell.
+
+    A partition and the exterior wall in line with it (a corridor's side wall running on
+    along a link, outdoors behind it) are one plane to the scan, and as one wall they get
+    one material, the partition's. Where at least ``min_run_m`` [m] at one end (give or take
+    the last half metre, whose probes may reach round a corner) has floor seen on one side only (probes ``probe_m`` beyond each face, every ``step_m``) and most of the
+    rest on both, that end is a wall of its own, seen from one side: its seen face stays,
+    its thickness is ``default_wall_thickness_m`` (not measured).
+    """
+    if floor is None:
+        return walls
+    out: list[WallModel] = []
+    for w in walls:
+        n_steps = int(w.length() // step_m)
+        if not w.both_faces or w.length() < 2 * min_run_m or n_steps < 4:
+            out.append(w)
+            continue
+        u = w.u0 + step_m * (np.arange(n_steps) + 0.5)
+        base = w.origin[:2] + u[:, None] * w.direction[:2]
+        reach = 0.5 * w.thickness + probe_m
+        has = [
+            np.asarray(
+                floor.query_ball_point(
+                    base + sign * reach * w.normal[:2], r=0.3, return_length=True
+                )
+            )
+            > 0
+            for sign in (1.0, -1.0)
+        ]
+        both = has[0] & has[1]
+        pieces = [w]
+        for at_end in (True, False):
+            order = np.arange(n_steps)[::-1] if at_end else np.arange(n_steps)
+            for side, sign in ((0, 1.0), (1, -1.0)):
+                only = has[side] & ~has[1 - side]
+                # the last probes may reach round the corner into the next room's floor
+                skip = next((k for k in range(3) if only[order[k]]), 3)
+                tail = only[order[skip:]]
+                run = skip + (int(np.argmin(tail)) if not tail.all() else len(tail))
+                rest = order[run:]
+                if run * step_m < min_run_m or not len(rest) or both[rest].mean() < 0.5:
+                    continue
+                cut = (
+                    float(u[order[run - 1]] - 0.5 * step_m)
+                    if at_end
+                    else float(u[order[run - 1]] + 0.5 * step_m)
+                )
+                face = w.offset + sign * 0.5 * w.thickness  # the face the sensor saw
+                shell = replace(
+                    w,
+                    offset=face - sign * 0.5 * cfg.default_wall_thickness_m,
+                    thickness=cfg.default_wall_thickness_m,
+                    both_faces=False,
+                    u0=cut if at_end else w.u0,
+                    u1=w.u1 if at_end else cut,
+                    openings=[],
+                    rooms=list(w.rooms),
+                    closed=[],
+                )
+                main = pieces[0]
+                if at_end:
+                    main.u1 = cut
+                else:
+                    main.u0 = cut
+                pieces.append(shell)
+                break
+        out.extend(pieces)
+    return out
 
 
 def _levels(
@@ -976,12 +1055,18 @@ def _clutter_boxes(
 
 
 def _merge_parts(
-    boxes: list[tuple[F64, F64, float, float]], inside: float = 0.7
+    boxes: list[tuple[F64, F64, float, float]],
+    inside: float = 0.7,
+    adjacent_m: float = 0.1,
+    compact: float = 1.3,
 ) -> list[tuple[F64, F64, float, float]]:
     """One object from its parts: a box whose footprint lies mostly (``inside``) within
     another's, one above the other, joins it (a table's legs under its top, a shelf's boards
-    between its sides). Footprints (lo, hi) are in the wall frame [m]; heights [m]. Objects
-    keep the order of their first part."""
+    between its sides); so does a box beside another, at most ``adjacent_m`` [m] from it, when
+    the two make one compact box (their bounding footprint at most ``compact`` times their
+    footprints' sum: a level LiDAR sees a table as a leg block and, beside it, the part of the
+    top its beams reached). Footprints (lo, hi) are in the wall frame [m]; heights [m].
+    Objects keep the order of their first part."""
     out = [(k, *b) for k, b in enumerate(boxes)]
     merged = True
     while merged:
@@ -998,7 +1083,13 @@ def _merge_parts(
                 if float(np.prod(ahi - alo)) < small:
                     continue
                 touching = bz0 <= az1 + 0.1 and az0 <= bz1 + 0.1
-                if small > 0 and touching and float(np.prod(overlap)) >= inside * small:
+                apart = np.maximum(np.maximum(alo, blo) - np.minimum(ahi, bhi), 0.0)
+                union = float(np.prod(np.maximum(ahi, bhi) - np.minimum(alo, blo)))
+                beside = bool(np.all(apart <= adjacent_m)) and union <= compact * (
+                    float(np.prod(ahi - alo)) + small
+                )
+                nested = float(np.prod(overlap)) >= inside * small
+                if small > 0 and touching and (nested or beside):
                     out[a] = (
                         min(ka, kb),
                         np.minimum(alo, blo),
@@ -1096,7 +1187,10 @@ def _wall_faces(
                 short.append((face, idx))
     # off the floor seen, a face seen directly (not through an accepted wall) is a wall too:
     # the far end of a room whose floor a tilted-up LiDAR hardly saw
-    bounds = [(f.normal, f.offset, f.u0, f.u1, f.z0, f.z1) for f in faces]
+    bounds = [
+        (f.normal, f.offset, f.u0, f.u1, f.z0, f.z1, column_bottoms(f.points, f.normal, f.u0))
+        for f in faces
+    ]
     for face, idx in beyond:
         assert face.views is not None
         if not seen_through(face.points, face.views, bounds):
@@ -1320,6 +1414,7 @@ def extract_structure(
     walls = [w for w in walls if w.length() >= cfg.min_wall_length_m]
     _snap_ends(walls, reach=cfg.corner_snap_m)
     walls = [w for w in walls if w.length() >= cfg.min_wall_length_m]  # snapping can shorten
+    walls = _split_at_shell(walls, cKDTree(floor_pts[:, :2]) if len(floor_pts) else None, cfg)
     objects: dict[str, tuple[str, F64, I64]] = {}
     # floor and ceiling: the walls' bounding rectangle in the Manhattan frame
     c, s = np.cos(yaw), np.sin(yaw)

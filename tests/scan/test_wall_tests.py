@@ -1,0 +1,109 @@
+"""Wall and clutter decisions on hand-made point sets: what a ray crossed, where a partition
+ends, which boxes are one object."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from scenekit.scan.config import StructureConfig
+from scenekit.scan.footprint import column_bottoms, seen_through
+from scenekit.scan.structure import WallModel, _merge_parts, _split_at_shell
+
+
+def _partition() -> tuple[np.ndarray, np.ndarray]:
+    """Points of a wall face on x = 5 (normal -x, towards a sensor at x = 2), y 0-4, z 0-2.5,
+    with an open doorway (y 1.5-2.5, up to 2.05 m) and a window (y 3.0-3.8, z 0.9-2.1)."""
+    y, z = np.meshgrid(np.arange(0.0, 4.0, 0.05), np.arange(0.0, 2.5, 0.05))
+    y, z = y.ravel(), z.ravel()
+    door = (y > 1.5) & (y < 2.5) & (z < 2.05)
+    window = (y > 3.0) & (y < 3.8) & (z > 0.9) & (z < 2.1)
+    keep = ~door & ~window
+    pts = np.column_stack([np.full(keep.sum(), 5.0), y[keep], z[keep]])
+    return pts, np.array([-1.0, 0.0, 0.0])
+
+
+def _face_bounds() -> list[tuple[np.ndarray, float, float, float, float, float, np.ndarray]]:
+    pts, n = _partition()
+    u = pts @ np.array([-n[1], n[0], 0.0])
+    u0, u1 = float(u.min()), float(u.max())
+    return [(n, float(n @ pts[0]), u0, u1, 0.0, 2.5, column_bottoms(pts, n, u0))]
+
+
+def _far_wall(y0: float, y1: float) -> np.ndarray:
+    """Points on a wall at x = 9 behind the partition, seen from (2, 2, 0.6) or (2, 3.4, 1.5)."""
+    y, z = np.meshgrid(np.linspace(y0, y1, 20), np.linspace(0.2, 1.4, 10))
+    return np.column_stack([np.full(y.size, 9.0), y.ravel(), z.ravel()])
+
+
+def test_a_room_seen_through_its_doorway_is_inside() -> None:
+    # the far wall seen through the doorway only: the rays pass under the lintel, where the
+    # partition has no point down to the floor, so the far wall is the next room's, not outdoors
+    far = _far_wall(1.8, 2.2)
+    views = np.tile([2.0, 2.0, 0.6], (len(far), 1))
+    assert not seen_through(far, views, _face_bounds())
+
+
+def test_a_facade_seen_through_a_window_is_outside() -> None:
+    # the same far wall seen through the window: the partition stands below its sill, so the
+    # rays crossed a wall (glass returns nothing) and the far wall lies outside the building
+    far = _far_wall(3.3, 3.5)
+    far[:, 2] = np.linspace(1.2, 1.8, len(far))
+    views = np.tile([2.0, 3.4, 1.5], (len(far), 1))
+    assert seen_through(far, views, _face_bounds())
+
+
+def _floor(x0: float, x1: float, y0: float, y1: float) -> np.ndarray:
+    x, y = np.meshgrid(np.arange(x0, x1, 0.1), np.arange(y0, y1, 0.1))
+    return np.column_stack([x.ravel(), y.ravel()])
+
+
+def _corridor_wall() -> WallModel:
+    """The corridor's north wall on y = 2.4 from x = 0 to 9.4, seen from both sides: normal
+    -y (towards the corridor), offset -2.4, 15 cm thick."""
+    return WallModel(
+        normal=np.array([0.0, -1.0, 0.0]), offset=-2.4, u0=0.0, u1=9.4, thickness=0.15,
+        both_faces=True,
+    )  # fmt: skip
+
+
+def test_a_partition_running_on_as_the_shell_is_split() -> None:
+    # floor south of the wall all along (corridor, then a link); north of it rooms up to
+    # x = 7.2, outdoors beyond: the last 2.2 m are the building's shell, a wall of their own
+    floor = np.vstack([_floor(0.0, 9.4, 0.0, 2.3), _floor(0.0, 7.2, 2.5, 7.0)])
+    cfg = StructureConfig()
+    walls = _split_at_shell([_corridor_wall()], cKDTree(floor), cfg)
+    assert len(walls) == 2
+    inner, shell = sorted(walls, key=lambda w: w.u0)
+    assert inner.both_faces and inner.thickness == 0.15
+    assert abs(inner.u1 - 7.2) <= 0.3 and inner.u0 == 0.0
+    assert not shell.both_faces and shell.thickness == cfg.default_wall_thickness_m
+    assert shell.u0 == inner.u1 and shell.u1 == 9.4
+    # the face the corridor saw stays where it was (y = 2.325); the unseen one moves out
+    assert abs((-shell.offset - 0.5 * shell.thickness) - 2.325) < 1e-9
+
+
+def test_a_partition_behind_furniture_is_not_split() -> None:
+    # a desk hides 0.8 m of floor on one side, mid-wall: still one partition
+    floor = np.vstack(
+        [_floor(0.0, 9.4, 0.0, 2.3), _floor(0.0, 4.0, 2.5, 7.0), _floor(4.8, 9.4, 2.5, 7.0)]
+    )
+    walls = _split_at_shell([_corridor_wall()], cKDTree(floor), StructureConfig())
+    assert len(walls) == 1 and walls[0].both_faces and walls[0].u1 == 9.4
+
+
+def test_a_table_seen_in_two_parts_is_one_object() -> None:
+    # a level LiDAR under a table top: the legs' block, and beside it the part of the top its
+    # beams reached; together one compact box, so one object
+    legs = (np.array([0.0, 0.0]), np.array([0.45, 0.8]), 0.0, 0.74)
+    top = (np.array([0.47, 0.0]), np.array([0.85, 0.8]), 0.70, 0.74)
+    (lo, hi, z0, z1), *rest = _merge_parts([legs, top])
+    assert not rest
+    assert np.allclose(lo, [0.0, 0.0]) and np.allclose(hi, [0.85, 0.8]) and (z0, z1) == (0.0, 0.74)
+
+
+def test_desks_in_an_l_stay_two_objects() -> None:
+    # two desks meeting at a corner touch, but their bounding box is half empty
+    a = (np.array([0.0, 0.0]), np.array([1.6, 0.8]), 0.0, 0.74)
+    b = (np.array([1.6, 0.0]), np.array([2.4, 1.6]), 0.0, 0.74)
+    assert len(_merge_parts([a, b])) == 2
