@@ -63,6 +63,8 @@ METRICS = (
     ("wall_material", "wall-material agreement"),
     ("pg_rmse_db", "path-gain RMSE [dB]"),
     ("pg_rmse_materials_db", "  materials alone [dB]"),
+    ("pg_median_abs_db", "  median |error| [dB]"),
+    ("pg_noise_db", "  ray-tracer noise [dB]"),
     ("top1", "best-beam top-1"),
 )
 
@@ -100,7 +102,14 @@ def devices(seed: int, quick: bool) -> dict[str, Any]:
             }
         ],
         "receivers": [{"kind": "points", "name": "ues", "positions_m": pts}],
-        "solver": {"max_depth": 3, "samples_per_src": 30000 if quick else 100000, "seed": 1},
+        # 30 000 rays per source left the truth 3.4 dB RMSE from itself with another solver
+        # seed (seed 17, the wing reached by depth-3 paths only), 100 000 5.8 dB; 300 000
+        # 0.36 dB, Sionna's default 10**6 0.00 dB (the "ray-tracer noise" row measures it)
+        "solver": {
+            "max_depth": 3,
+            "samples_per_src": 300_000 if quick else 1_000_000,
+            "seed": 1,
+        },
         "ofdm": {"num_subcarriers": 16 if quick else 64, "subcarrier_spacing_hz": 1.5e6},
         "beams": {"codebook": "dft", "top_k": 3},
         "output": {"images": False, "video": False},
@@ -287,8 +296,17 @@ def _rf(
     with_wall_materials(gt_scene, mat_scene, carried)
     simulate(mat_scene, sim, work / f"runm{seed}_{mount}", overwrite=True)
     mm = compare_runs(work / f"runm{seed}_{mount}", gt_runs[key]).metrics
+    # the metric's own floor: the truth against itself, traced with another solver seed
+    noise_key = (seed, f"noise{key[1]}")
+    if noise_key not in gt_runs:
+        gt_runs[noise_key] = work / f"gtnoise{seed}_{mount}"
+        other = {**sim, "solver": {**sim["solver"], "seed": 2}}
+        simulate(gt_scene, other, gt_runs[noise_key], overwrite=True)
+    noise = compare_runs(gt_runs[noise_key], gt_runs[key]).metrics
     return {
         "pg_rmse_db": m["path_gain_db"]["rmse"],
+        "pg_median_abs_db": m["path_gain_db"]["median_abs"],
+        "pg_noise_db": noise["path_gain_db"]["rmse"],
         "pg_rmse_materials_db": mm["path_gain_db"]["rmse"],
         "top1": m.get("beams", {}).get("top1"),
         "receivers": len(sim["receivers"][0]["positions_m"]),

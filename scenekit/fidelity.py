@@ -65,15 +65,19 @@ class FidelityResult:
 
 
 def _stats(err: F64) -> dict[str, float | int | None]:
-    """rmse, p95_abs, mean, mae, max_abs of the finite entries of ``err`` (None when empty)."""
+    """rmse, p95_abs, median_abs, mean, mae, max_abs of the finite entries of ``err`` (None
+    when empty). The median is what a typical sample sees: a few links that one scene reaches
+    by a single depth-limited path and the other not at all weigh heavily in the RMSE."""
     e = err[np.isfinite(err)]
+    keys = ("rmse", "p95_abs", "median_abs", "mean", "mae", "max_abs")
     if not len(e):
-        return {"n": 0, "rmse": None, "p95_abs": None, "mean": None, "mae": None, "max_abs": None}
+        return {"n": 0, **{k: None for k in keys}}
     a = np.abs(e)
     return {
         "n": len(e),
         "rmse": float(np.sqrt(np.mean(e**2))),
         "p95_abs": float(np.percentile(a, 95)),
+        "median_abs": float(np.median(a)),
         "mean": float(np.mean(e)),
         "mae": float(np.mean(a)),
         "max_abs": float(np.max(a)),

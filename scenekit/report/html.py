@@ -427,6 +427,7 @@ def _fidelity_rows(m: dict[str, Any]) -> list[list[Any]]:
     return [
         ["samples", m["samples"], ""],
         ["path-gain RMSE [dB]", pg["rmse"], _mark(met["path_gain_rmse_db_below_3"], "< 3")],
+        ["path-gain median |error| [dB]", pg.get("median_abs"), ""],
         ["path-gain |error| 95th percentile [dB]", pg["p95_abs"], ""],
         ["path-gain bias (twin - GT) [dB]", pg["mean"], ""],
         ["samples with a path in one run only", pg["path_only_twin"] + pg["path_only_gt"], ""],
