@@ -836,6 +836,14 @@ def _openings(
             hi_u = _halfway(hi_u, hu[m_hi_u], +1, _across(hu, hd, m_hi_u & reveal, t))
             lo_z = _halfway(lo_z, hz[m_lo_z], -1, _across(hz, hd, m_lo_z & reveal, t))
             hi_z = _halfway(hi_z, hz[m_hi_z], +1, _across(hz, hd, m_hi_z & reveal, t))
+            cell_top = min(z1, z0 + sz.stop * g)
+            if cell_top > hi_z + g:
+                # above the highest returning ray, rays to the sky (empty) opened the cells:
+                # the opening reaches their top when no wall return lies in between
+                gap = cols & (hz > hi_z + 0.5 * g) & (hz < cell_top - 0.5 * g) & ~reveal
+                if int(gap.sum()) < 10:
+                    above = cols & (hz >= cell_top - 0.5 * g) & (hz < cell_top + 5 * g)
+                    hi_z = _halfway(cell_top, hz[above], +1, _across(hz, hd, above & reveal, t))
             rect = Rect(float(lo_u), float(hi_u), float(max(lo_z, z0)), float(min(hi_z, z1)))
         else:  # no passing returns (open land behind): snap the cell edges onto a reveal
             rows = (hz > rect.z0) & (hz < rect.z1)

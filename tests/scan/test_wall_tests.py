@@ -107,3 +107,47 @@ def test_desks_in_an_l_stay_two_objects() -> None:
     a = (np.array([0.0, 0.0]), np.array([1.6, 0.8]), 0.0, 0.74)
     b = (np.array([1.6, 0.0]), np.array([2.4, 1.6]), 0.0, 0.74)
     assert len(_merge_parts([a, b])) == 2
+
+
+def _window_scan(sky_from: float) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]]:
+    """Returns and empty rays of a sensor at x = 2 facing a 20 cm wall on x = 5 (y 0-6, up to
+    2.8 m) with a window at y 2-3, z 1.0-2.2: rays through it return from land beyond (x = 12)
+    below ``sky_from`` [m] where they cross, and come back empty (sky) above."""
+    origins = np.array([[2.0, y, 0.6] for y in np.linspace(1.0, 4.0, 7)])
+    y, z = np.meshgrid(np.arange(0.0, 6.0, 0.04), np.arange(0.0, 2.8, 0.04))
+    y, z = y.ravel(), z.ravel()
+    glass = (y > 2.0) & (y < 3.0) & (z > 1.0) & (z < 2.2)
+    face = np.column_stack([np.full(y.size, 4.9), y, z])
+    pts, orig, empty_o, empty_p = [], [], [], []
+    for o in origins:
+        pts.append(face[~glass])
+        orig.append(np.tile(o, ((~glass).sum(), 1)))
+        cross = face[glass] + [0.1, 0.0, 0.0]
+        far = o + (cross - o) * ((12.0 - o[0]) / (cross[:, :1] - o[0]))
+        land = cross[:, 2] < sky_from
+        pts.append(far[land])
+        orig.append(np.tile(o, (land.sum(), 1)))
+        empty_o.append(np.tile(o, ((~land).sum(), 1)))
+        empty_p.append(far[~land])
+    return np.vstack(pts), np.vstack(orig), (np.vstack(empty_o), np.vstack(empty_p))
+
+
+def test_a_window_head_reaches_as_high_as_the_sky_seen_through_it() -> None:
+    from scenekit.scan.structure import _openings
+
+    wall = WallModel(
+        normal=np.array([-1.0, 0.0, 0.0]), offset=-5.0, u0=-6.0, u1=0.0, thickness=0.2,
+        both_faces=True,
+    )  # fmt: skip
+    heads = {}
+    for sky_from in (1.8, 9.0):  # sky above 1.8 m through the glass; land all the way up
+        cloud, origins, empty = _window_scan(sky_from)
+        found = _openings(wall, cloud, origins, 0.0, 2.8, StructureConfig(), empty)
+        windows = [r for kind, r in found if kind == "window"]
+        assert len(windows) == 1, found
+        heads[sky_from] = windows[0].z1
+    # land seen all the way up: the head is the glass's top, halfway to the wall above it
+    assert abs(heads[9.0] - 2.2) <= 0.06
+    # sky above 1.8 m: the empty rays open the cells up to the head, which stays there
+    # (it used to be put halfway between the highest returning ray and the wall: 2.0 m)
+    assert abs(heads[1.8] - 2.2) <= 0.06
