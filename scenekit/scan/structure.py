@@ -320,14 +320,18 @@ def _split_at_shell(
     one material, the partition's. Where at least ``min_run_m`` [m] at one end (give or take
     the last half metre, whose probes may reach round a corner) has floor seen on one side only (probes ``probe_m`` beyond each face, every ``step_m``) and most of the
     rest on both, that end is a wall of its own, seen from one side: its seen face stays,
-    its thickness is ``default_wall_thickness_m`` (not measured).
+    its thickness is ``default_wall_thickness_m`` (not measured). Only a wall measured
+    thinner than that is split: a thin partition is not the shell, but a thick wall that
+    bounds one room and divides two others is one wall, whose measured thickness holds for
+    all of it.
     """
     if floor is None:
         return walls
     out: list[WallModel] = []
     for w in walls:
         n_steps = int(w.length() // step_m)
-        if not w.both_faces or w.length() < 2 * min_run_m or n_steps < 4:
+        thin = w.thickness < cfg.default_wall_thickness_m
+        if not w.both_faces or not thin or w.length() < 2 * min_run_m or n_steps < 4:
             out.append(w)
             continue
         u = w.u0 + step_m * (np.arange(n_steps) + 0.5)

@@ -83,6 +83,16 @@ def test_a_partition_running_on_as_the_shell_is_split() -> None:
     assert abs((-shell.offset - 0.5 * shell.thickness) - 2.325) < 1e-9
 
 
+def test_a_thick_wall_running_on_as_the_shell_stays_one_wall() -> None:
+    # a 26 cm wall between corridor and rooms that bounds the building further on is one
+    # structural wall: its measured thickness holds for the part seen from one side too
+    floor = np.vstack([_floor(0.0, 9.4, 0.0, 2.3), _floor(0.0, 7.2, 2.5, 7.0)])
+    wall = _corridor_wall()
+    wall.thickness = 0.26
+    walls = _split_at_shell([wall], cKDTree(floor), StructureConfig())
+    assert len(walls) == 1 and walls[0].thickness == 0.26 and walls[0].u1 == 9.4
+
+
 def test_a_partition_behind_furniture_is_not_split() -> None:
     # a desk hides 0.8 m of floor on one side, mid-wall: still one partition
     floor = np.vstack(
