@@ -309,7 +309,7 @@ def _split_at_shell(
     floor: cKDTree | None,
     cfg: StructureConfig,
     *,
-    min_run_m: float = 1.0,
+    min_run_m: float = 1.5,
     step_m: float = 0.25,
     probe_m: float = 0.6,
 ) -> list[WallModel]:
@@ -318,8 +318,9 @@ def _split_at_shell(
     A partition and the exterior wall in line with it (a corridor's side wall running on
     along a link, outdoors behind it) are one plane to the scan, and as one wall they get
     one material, the partition's. Where at least ``min_run_m`` [m] at one end (give or take
-    the last half metre, whose probes may reach round a corner) has floor seen on one side only (probes ``probe_m`` beyond each face, every ``step_m``) and most of the
-    rest on both, that end is a wall of its own, seen from one side: its seen face stays,
+    the last half metre, whose probes may reach round a corner) has floor seen on one side
+    only (probes ``probe_m`` and 2.5x that beyond each face, every ``step_m``) and most of
+    the rest on both, that end is a wall of its own, seen from one side: its seen face stays,
     its thickness is ``default_wall_thickness_m`` (not measured). Only a wall measured
     thinner than that is split: a thin partition is not the shell, but a thick wall that
     bounds one room and divides two others is one wall, whose measured thickness holds for
@@ -336,14 +337,23 @@ def _split_at_shell(
             continue
         u = w.u0 + step_m * (np.arange(n_steps) + 0.5)
         base = w.origin[:2] + u[:, None] * w.direction[:2]
-        reach = 0.5 * w.thickness + probe_m
+        # a side has floor if a probe finds some at probe_m or 2.5x as far (furniture in a
+        # room's corner hides the floor next to the wall, not a metre beyond it)
         has = [
-            np.asarray(
-                floor.query_ball_point(
-                    base + sign * reach * w.normal[:2], r=0.3, return_length=True
-                )
+            np.any(
+                [
+                    np.asarray(
+                        floor.query_ball_point(
+                            base + sign * (0.5 * w.thickness + d) * w.normal[:2],
+                            r=0.3,
+                            return_length=True,
+                        )
+                    )
+                    > 0
+                    for d in (probe_m, 2.5 * probe_m)
+                ],
+                axis=0,
             )
-            > 0
             for sign in (1.0, -1.0)
         ]
         both = has[0] & has[1]
