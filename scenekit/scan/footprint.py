@@ -77,6 +77,12 @@ class Footprint:
 _COLUMN_M = 0.25  # width of the columns a face's lowest point is taken in [m]
 
 
+def _column(u: F64, u0: float) -> npt.NDArray[np.int64]:
+    """The ``_COLUMN_M`` column from ``u0`` that each ``u`` [m] along a face falls in."""
+    cols: npt.NDArray[np.int64] = np.clip(np.floor((u - u0) / _COLUMN_M), 0, None).astype(np.int64)
+    return cols
+
+
 def column_bottoms(points: F64, normal: F64, u0: float) -> F64:
     """The lowest point [m] of a wall face's ``points`` (M,3) in each ``_COLUMN_M`` column
     along ``u = (-n_y, n_x, 0)`` from ``u0``; ``inf`` where a column holds no point.
@@ -84,9 +90,7 @@ def column_bottoms(points: F64, normal: F64, u0: float) -> F64:
     A doorway is a column empty down to the floor (its lowest point is the lintel, or none);
     under a window the wall below the sill was seen.
     """
-    u = points @ np.array([-normal[1], normal[0], 0.0])
-    cols = np.floor((u - u0) / _COLUMN_M).astype(np.int64)
-    cols = np.clip(cols, 0, None)
+    cols = _column(points @ np.array([-normal[1], normal[0], 0.0]), u0)
     out = np.full(int(cols.max()) + 1 if len(cols) else 0, np.inf)
     np.minimum.at(out, cols, points[:, 2])
     return out
@@ -126,7 +130,7 @@ def seen_through(
         x = o[hit] + t[:, None] * (p[hit] - o[hit])
         u = x @ np.array([-n[1], n[0], 0.0])
         inside = (u >= u0) & (u <= u1) & (x[:, 2] >= z0) & (x[:, 2] <= z1)
-        col = np.clip(np.floor((u - u0) / _COLUMN_M).astype(np.int64), 0, max(len(bottoms) - 1, 0))
+        col = np.minimum(_column(u, u0), max(len(bottoms) - 1, 0))
         solid = x[:, 2] >= (bottoms[col] if len(bottoms) else np.inf) - below_m
         crossed[np.flatnonzero(hit)[inside & solid]] = True
     return bool(crossed.mean() > 0.5)

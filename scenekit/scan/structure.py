@@ -292,16 +292,26 @@ def _is_exterior(wall: WallModel, floor: cKDTree | None, probe_m: float = 0.6) -
     if floor is None or wall.length() <= 0:
         return None
     u = np.linspace(wall.u0, wall.u1, 12)[1:-1]
-    base = wall.origin[:2] + u[:, None] * wall.direction[:2]
-    reach = 0.5 * wall.thickness + probe_m
-    sides = []
-    for sign in (1.0, -1.0):
-        probes = base + sign * reach * wall.normal[:2]
-        near = floor.query_ball_point(probes, r=0.3, return_length=True)
-        sides.append(float(np.mean(np.asarray(near) > 0)))
+    sides = [float(np.mean(has)) for has in _floor_beside(wall, floor, u, (probe_m,))]
     if max(sides) < 0.2:
         return None
     return min(sides) < 0.2
+
+
+def _floor_beside(
+    wall: WallModel, floor: cKDTree, u: F64, depths: tuple[float, ...]
+) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
+    """Whether observed floor lies within 0.3 m of a probe ``depth`` [m] beyond the +normal
+    face and the -normal face of ``wall`` at each ``u`` along it (any of ``depths``)."""
+    base = wall.origin[:2] + u[:, None] * wall.direction[:2]
+    sides = []
+    for sign in (1.0, -1.0):
+        found = np.zeros(len(u), dtype=bool)
+        for d in depths:
+            probes = base + sign * (0.5 * wall.thickness + d) * wall.normal[:2]
+            found |= np.asarray(floor.query_ball_point(probes, r=0.3, return_length=True)) > 0
+        sides.append(found)
+    return sides[0], sides[1]
 
 
 def _split_at_shell(
@@ -336,26 +346,9 @@ def _split_at_shell(
             out.append(w)
             continue
         u = w.u0 + step_m * (np.arange(n_steps) + 0.5)
-        base = w.origin[:2] + u[:, None] * w.direction[:2]
         # a side has floor if a probe finds some at probe_m or 2.5x as far (furniture in a
         # room's corner hides the floor next to the wall, not a metre beyond it)
-        has = [
-            np.any(
-                [
-                    np.asarray(
-                        floor.query_ball_point(
-                            base + sign * (0.5 * w.thickness + d) * w.normal[:2],
-                            r=0.3,
-                            return_length=True,
-                        )
-                    )
-                    > 0
-                    for d in (probe_m, 2.5 * probe_m)
-                ],
-                axis=0,
-            )
-            for sign in (1.0, -1.0)
-        ]
+        has = _floor_beside(w, floor, u, (probe_m, 2.5 * probe_m))
         both = has[0] & has[1]
         pieces = [w]
         for at_end in (True, False):
@@ -386,11 +379,10 @@ def _split_at_shell(
                     rooms=list(w.rooms),
                     closed=[],
                 )
-                main = pieces[0]
-                if at_end:
-                    main.u1 = cut
+                if at_end:  # w keeps the rest
+                    w.u1 = cut
                 else:
-                    main.u0 = cut
+                    w.u0 = cut
                 pieces.append(shell)
                 break
         out.extend(pieces)
@@ -1211,7 +1203,7 @@ def _wall_faces(
     # the far end of a room whose floor a tilted-up LiDAR hardly saw
     bounds = [
         (f.normal, f.offset, f.u0, f.u1, f.z0, f.z1, column_bottoms(f.points, f.normal, f.u0))
-        for f in faces
+        for f in (faces if beyond else [])
     ]
     for face, idx in beyond:
         assert face.views is not None
@@ -1234,7 +1226,7 @@ def _wall_objects(
     objects: dict[str, tuple[str, F64, I64]],
     cfg: StructureConfig,
     heights: tuple[float, float],
-    floor_pts: F64,
+    floor_tree: cKDTree | None,
     rays: tuple[F64 | None, F64],
     empty_rays: tuple[F64, F64] | None,
     path: F64 | None,
@@ -1243,13 +1235,13 @@ def _wall_objects(
     and add their meshes, windows and doors to ``objects``; name -> wall.
 
     ``heights`` are the floor and the storey's ceiling [m] (a wall without a room ceiling
-    of its own rises to the latter); ``rays`` the ray origins (None: no views) and points.
+    of its own rises to the latter); ``floor_tree`` the observed floor in XY (None: none),
+    which tells exterior walls; ``rays`` the ray origins (None: no views) and points.
     """
     floor_z, ceiling_z = heights
     r_o, r_p = rays
     n_win = n_door = 0
     wall_names: dict[str, WallModel] = {}
-    floor_tree = cKDTree(floor_pts[:, :2]) if len(floor_pts) else None
     for k, w in enumerate(sorted(walls, key=_wall_order)):
         wall_names[f"wall_{k:03d}"] = w
         w.exterior = _is_exterior(w, floor_tree)
@@ -1436,7 +1428,8 @@ def extract_structure(
     walls = [w for w in walls if w.length() >= cfg.min_wall_length_m]
     _snap_ends(walls, reach=cfg.corner_snap_m)
     walls = [w for w in walls if w.length() >= cfg.min_wall_length_m]  # snapping can shorten
-    walls = _split_at_shell(walls, cKDTree(floor_pts[:, :2]) if len(floor_pts) else None, cfg)
+    floor_tree = cKDTree(floor_pts[:, :2]) if len(floor_pts) else None
+    walls = _split_at_shell(walls, floor_tree, cfg)
     objects: dict[str, tuple[str, F64, I64]] = {}
     # floor and ceiling: the walls' bounding rectangle in the Manhattan frame
     c, s = np.cos(yaw), np.sin(yaw)
@@ -1492,7 +1485,7 @@ def extract_structure(
             )
         ]
     wall_names = _wall_objects(
-        walls, objects, cfg, (floor_z, ceiling_z), floor_pts, (r_o, r_p), empty_rays, path
+        walls, objects, cfg, (floor_z, ceiling_z), floor_tree, (r_o, r_p), empty_rays, path
     )
     walls_sorted = sorted(walls, key=_wall_order)
     rest = _clutter_points(points, used, walls, plan, cfg, (floor_z, ceiling_z), (axes, lo, hi))
