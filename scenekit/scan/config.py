@@ -150,6 +150,12 @@ class StructureConfig(_Section):
         gt=0,
         description="extend a wall end to a perpendicular wall this close [m] (occluded corners)",
     )
+    shell_corner_m: float = Field(
+        2.5,
+        ge=0,
+        description="close the building's shell: extend an exterior wall's free end and the "
+        "wall it meets to their corner when both lie this close to it [m] (0: off)",
+    )
     merge_offset_m: float = Field(0.06, gt=0, description="merge parallel planes closer than [m]")
     doorway_max_width_m: float = Field(
         1.6, ge=0, description="join collinear walls whose ends are this close (a doorway) [m]"

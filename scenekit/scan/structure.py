@@ -389,6 +389,77 @@ def _split_at_shell(
     return out
 
 
+def _end_xy(w: WallModel, u: float) -> F64:
+    """The point of ``w``'s centre line at ``u`` [m], in plan (x, y)."""
+    result: F64 = (w.origin + u * w.direction)[:2]
+    return result
+
+
+def _footprint_distance(p: F64, w: WallModel) -> float:
+    """Plan distance [m] from ``p`` (x, y) to ``w``'s footprint (its centre segment, less half
+    its thickness; negative inside)."""
+    a, b = _end_xy(w, w.u0), _end_xy(w, w.u1)
+    ab = b - a
+    t = float(np.clip((p - a) @ ab / max(float(ab @ ab), 1e-12), 0.0, 1.0))
+    return float(np.linalg.norm(a + t * ab - p)) - 0.5 * w.thickness
+
+
+def _close_corners(
+    walls: list[WallModel], floor: cKDTree | None, reach_m: float, free_m: float = 0.3
+) -> int:
+    """Extend free ends of the building's shell to the corner they were cut short of.
+
+    The shell of a storey is closed, but its corners are the parts a scan sees worst (at
+    grazing incidence, behind furniture, from far away): an exterior wall may stop a metre or
+    two short of the wall it meets. An end of an exterior wall is free when no other wall's
+    footprint lies within ``free_m`` [m] of it. It is extended to where its centre line meets
+    that of a wall at 30 deg or more to it, when the meeting point lies at most ``reach_m``
+    [m] beyond the free end and within or at most ``reach_m`` beyond the other wall's extent
+    (which then reaches it too). The nearest such corner wins. The floor is no guide there:
+    a corner is where a scan sees the least of it. Openings in the new part are found from
+    the rays like anywhere else. Returns the ends extended.
+    """
+    if floor is None or reach_m <= 0:
+        return 0
+    extended = 0
+    for w in walls:
+        for end, sign in (("u0", -1.0), ("u1", 1.0)):
+            u_end = float(getattr(w, end))
+            p = _end_xy(w, u_end)
+            if any(_footprint_distance(p, o) <= free_m for o in walls if o is not w):
+                continue
+            if _is_exterior(w, floor) is not True:
+                continue
+            best: tuple[float, WallModel, float, float] | None = None
+            d_w = w.direction[:2]
+            for o in walls:
+                if o is w or abs(float(o.direction[:2] @ d_w)) > np.cos(np.radians(30.0)):
+                    continue
+                # w's centre line p + s d_w meets o's centre plane n_o . x = offset_o
+                denom = float(o.normal[:2] @ d_w)
+                s = (o.offset - float(o.normal[:2] @ p)) / denom
+                if not 0.0 < sign * s <= reach_m:
+                    continue
+                x = p + s * d_w
+                u_o = float((x - o.origin[:2]) @ o.direction[:2])
+                beyond = max(o.u0 - u_o, u_o - o.u1, 0.0)
+                if beyond > reach_m:
+                    continue
+                if best is None or abs(s) < abs(best[0]):
+                    best = (s, o, u_o, beyond)
+            if best is None:
+                continue
+            s, o, u_o, beyond = best
+            setattr(w, end, u_end + s)
+            if beyond > 0:
+                if u_o < o.u0:
+                    o.u0 = u_o
+                else:
+                    o.u1 = u_o
+            extended += 1
+    return extended
+
+
 def _levels(
     z_plane: float, idx: npt.NDArray[np.int64], points: F64, min_points: int, gap_m: float = 0.04
 ) -> list[tuple[float, npt.NDArray[np.int64]]]:
@@ -1430,6 +1501,7 @@ def extract_structure(
     walls = [w for w in walls if w.length() >= cfg.min_wall_length_m]  # snapping can shorten
     floor_tree = cKDTree(floor_pts[:, :2]) if len(floor_pts) else None
     walls = _split_at_shell(walls, floor_tree, cfg)
+    _close_corners(walls, floor_tree, cfg.shell_corner_m)
     objects: dict[str, tuple[str, F64, I64]] = {}
     # floor and ceiling: the walls' bounding rectangle in the Manhattan frame
     c, s = np.cos(yaw), np.sin(yaw)

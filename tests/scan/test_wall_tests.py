@@ -8,7 +8,7 @@ from scipy.spatial import cKDTree
 
 from scenekit.scan.config import StructureConfig
 from scenekit.scan.footprint import column_bottoms, seen_through
-from scenekit.scan.structure import WallModel, _merge_parts, _split_at_shell
+from scenekit.scan.structure import WallModel, _close_corners, _merge_parts, _split_at_shell
 
 
 def _partition() -> tuple[np.ndarray, np.ndarray]:
@@ -161,3 +161,56 @@ def test_a_window_head_reaches_as_high_as_the_sky_seen_through_it() -> None:
     # sky above 1.8 m: the empty rays open the cells up to the head, which stays there
     # (it used to be put halfway between the highest returning ray and the wall: 2.0 m)
     assert abs(heads[1.8] - 2.2) <= 0.06
+
+
+def _room(west_from: float, south_from: float) -> list[WallModel]:
+    """A 6 x 4 m room's 20 cm shell (centre lines x = 0, x = 6, y = 0, y = 4) whose west wall
+    starts ``west_from`` [m] north of the south-west corner and whose south wall starts
+    ``south_from`` [m] east of it (their directions run north and east: u = y and u = x)."""
+    def wall(n: tuple[float, float], offset: float, u0: float, u1: float) -> WallModel:
+        return WallModel(
+            normal=np.array([n[0], n[1], 0.0]), offset=offset, u0=u0, u1=u1, thickness=0.2,
+            both_faces=False,
+        )  # fmt: skip
+
+    return [
+        wall((1.0, 0.0), 0.0, west_from, 4.0),  # west, direction +y
+        wall((0.0, -1.0), 0.0, south_from, 6.0),  # south, direction +x
+        wall((0.0, 1.0), 4.0, -6.0, 0.0),  # north, direction -x
+        wall((-1.0, 0.0), -6.0, -4.0, 0.0),  # east, direction -y
+    ]
+
+
+def _room_floor() -> cKDTree:
+    """The room's floor as a scan sees it: none in the south-west corner (2.5 x 2 m)."""
+    floor = _floor(0.3, 5.7, 0.3, 3.7)
+    return cKDTree(floor[~((floor[:, 0] < 2.5) & (floor[:, 1] < 2.0))])
+
+
+def test_a_shell_corner_cut_short_is_closed() -> None:
+    # the south-west corner went unseen: the west wall stops 1.2 m short of it, the south
+    # wall 2 m; both are the shell (floor on one side only), so both reach the corner
+    walls = _room(1.2, 2.0)
+    assert _close_corners(walls, _room_floor(), 2.5) >= 1
+    west, south = walls[0], walls[1]
+    assert abs(west.u0) < 1e-6 and abs(south.u0) < 1e-6
+    assert west.u1 == 4.0 and south.u1 == 6.0
+
+
+def test_a_shell_gap_beyond_reach_stays_open() -> None:
+    walls = _room(1.2, 3.0)  # the south wall 3 m short: more than the 2.5 m reach
+    assert _close_corners(walls, _room_floor(), 2.5) == 0
+    assert walls[1].u0 == 3.0
+
+
+def test_a_partition_short_of_the_shell_keeps_its_doorway() -> None:
+    # an interior wall (floor on both sides) ending 0.9 m before the south wall: the gap is a
+    # doorway at the room's corner, not an unseen corner
+    walls = _room(0.0, 0.0)
+    partition = WallModel(
+        normal=np.array([1.0, 0.0, 0.0]), offset=3.0, u0=1.0, u1=4.0, thickness=0.12,
+        both_faces=True,
+    )  # fmt: skip
+    floor = cKDTree(_floor(0.3, 5.7, 0.3, 3.7))
+    assert _close_corners([*walls, partition], floor, 2.5) == 0
+    assert partition.u0 == 1.0
