@@ -8,7 +8,10 @@ keeps its own), simulates the same devices on the twin and on the ground truth (
 a 0.5 m grid at 1.5 m in every room, clear of the true furniture) and compares them
 (``scenekit.fidelity``). Prints one row per run and the distribution (median, 10th and 90th
 percentile) of: ATE, structure F@5cm, per-room ceiling-height error, window/door recall
-and precision, wall-material agreement, path-gain RMSE and best-beam top-1.
+and precision, wall-material agreement, path-gain RMSE and best-beam top-1. Two floors
+of the path-gain metric come with it: the truth against itself traced with another solver
+seed (the ray tracer's noise) and with every wall moved by N(0, 5 mm) (its geometric
+sensitivity: a link carried by one path near that path's shadow boundary flips).
 
 Then reconstructs the real scans in ``../shared/data/real`` (and any bundle given on the
 command line) and prints their plausibility findings.
@@ -65,6 +68,7 @@ METRICS = (
     ("pg_rmse_materials_db", "  materials alone [dB]"),
     ("pg_median_abs_db", "  median |error| [dB]"),
     ("pg_noise_db", "  ray-tracer noise [dB]"),
+    ("pg_floor_db", "  truth moved 5 mm [dB]"),
     ("top1", "best-beam top-1"),
 )
 
@@ -215,8 +219,14 @@ def one_run(
     row["wall_confusion"] = agreement["confusion"]
     # the evidence of every matched wall, for the intensity calibration
     row["wall_evidence"] = [
-        {"truth": truth, "area_m2": area, **{k: walls[k_][2].get(k) for k in EVIDENCE_KEYS}}
-        for k_, truth, area, _ in agreement["matches"]
+        {
+            "truth": truth,
+            "assigned": walls[k_][0],
+            "area_m2": area,
+            "truth_thickness_m": doc["walls"][gi].get("thickness"),
+            **{k: walls[k_][2].get(k) for k in EVIDENCE_KEYS},
+        }
+        for k_, truth, area, gi in agreement["matches"]
     ]
     # each true wall takes the material of the twin wall that covers most of it
     carried: dict[str, tuple[float, str, float]] = {}
@@ -303,10 +313,21 @@ def _rf(
         other = {**sim, "solver": {**sim["solver"], "seed": 2}}
         simulate(gt_scene, other, gt_runs[noise_key], overwrite=True)
     noise = compare_runs(gt_runs[noise_key], gt_runs[key]).metrics
+    # and its geometric floor: the truth against itself with every wall moved by a few mm
+    # (a twin that good cannot do better where a link hangs on one path's shadow boundary)
+    floor_key = (seed, f"floor{key[1]}")
+    if floor_key not in gt_runs:
+        jittered = work / f"gtj{seed}"
+        if not jittered.is_dir():
+            _jittered_scene(gt_scene, jittered, JITTER_M, seed)
+        gt_runs[floor_key] = work / f"gtjrun{seed}_{mount}"
+        simulate(jittered, sim, gt_runs[floor_key], overwrite=True)
+    floor = compare_runs(gt_runs[floor_key], gt_runs[key]).metrics
     return {
         "pg_rmse_db": m["path_gain_db"]["rmse"],
         "pg_median_abs_db": m["path_gain_db"]["median_abs"],
         "pg_noise_db": noise["path_gain_db"]["rmse"],
+        "pg_floor_db": floor["path_gain_db"]["rmse"],
         "pg_rmse_materials_db": mm["path_gain_db"]["rmse"],
         "top1": m.get("beams", {}).get("top1"),
         "receivers": len(sim["receivers"][0]["positions_m"]),
@@ -342,6 +363,33 @@ def _transform_scene(src: Path, dest: Path, t: F64) -> None:
         v, f = read_mesh(src / obj.mesh)
         moved = v.astype(np.float64) @ t[:3, :3].T + t[:3, 3]
         meshes[obj.name] = (moved.astype(np.float32), f)
+    write_scene_dir(scene, meshes, dest, overwrite=True)
+
+
+JITTER_M = 0.005
+"""Standard deviation of the wall moves of the geometric floor [m]."""
+
+
+def _jittered_scene(src: Path, dest: Path, sigma_m: float, seed: int) -> None:
+    """A copy of scene dir ``src`` with each wall, window and door moved along its normal and
+    each other object (but floor and ceiling) sideways, by N(0, ``sigma_m``) [m] (seeded)."""
+    from scenekit.scene.mesh_io import read_mesh
+    from scenekit.scene.scenedir import read_scene_dir, write_scene_dir
+
+    rng = np.random.default_rng(seed)
+    scene = read_scene_dir(src)
+    meshes: dict[str, tuple[Any, Any]] = {}
+    for obj in scene.objects:
+        v, f = read_mesh(src / obj.mesh)
+        v = v.astype(np.float64)
+        move = np.zeros(3)
+        if obj.category in ("wall", "window", "door"):
+            xy = v[:, :2] - v[:, :2].mean(axis=0)
+            _, vec = np.linalg.eigh(xy.T @ xy)
+            move[:2] = vec[:, 0] * rng.normal(0.0, sigma_m)  # least spread: the normal
+        elif obj.category not in ("floor", "ceiling"):
+            move[:2] = rng.normal(0.0, sigma_m, 2)
+        meshes[obj.name] = ((v + move).astype(np.float32), f)
     write_scene_dir(scene, meshes, dest, overwrite=True)
 
 
