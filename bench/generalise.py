@@ -18,7 +18,8 @@ command line) and prints their plausibility findings.
 
 Run: ``python bench/generalise.py`` (20 seeds, both mounts); ``--seeds 4 --quick`` for a
 short run (0.5 Hz scans of 16 x 360 rays, fewer ray-tracing samples); ``--no-rf`` skips
-the ray tracing; ``--keep DIR`` keeps bundles, scenes and datasets.
+the ray tracing; ``--rays N`` sets the rays per source of every trace; ``--keep DIR``
+keeps bundles, scenes and datasets.
 """
 
 from __future__ import annotations
@@ -73,6 +74,10 @@ METRICS = (
 )
 
 
+RAYS: int | None = None
+"""Rays per source for every trace (``--rays``); None: 3e5 with ``--quick``, else 1e6."""
+
+
 def devices(seed: int, quick: bool) -> dict[str, Any]:
     """The simulate config of one seed's building: AP in the corridor, receivers in every room."""
     b = make_varied_building(seed)
@@ -111,7 +116,7 @@ def devices(seed: int, quick: bool) -> dict[str, Any]:
         # 0.36 dB, Sionna's default 10**6 0.00 dB (the "ray-tracer noise" row measures it)
         "solver": {
             "max_depth": 3,
-            "samples_per_src": 300_000 if quick else 1_000_000,
+            "samples_per_src": RAYS or (300_000 if quick else 1_000_000),
             "seed": 1,
         },
         "ofdm": {"num_subcarriers": 16 if quick else 64, "subcarrier_spacing_hz": 1.5e6},
@@ -524,6 +529,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--mounts", default="level,tilted")
     ap.add_argument("--quick", action="store_true", help="fewer rays and RT samples")
+    ap.add_argument(
+        "--rays",
+        type=int,
+        default=None,
+        help="rays per source for every trace (default 3e5 with --quick, else 1e6)",
+    )
     ap.add_argument("--no-rf", action="store_true", help="skip the ray tracing")
     ap.add_argument("--no-real", action="store_true", help="skip ../shared/data/real")
     ap.add_argument("--keep", type=Path, default=None)
@@ -534,6 +545,8 @@ def main(argv: list[str] | None = None) -> int:
         "scenekit's default); without it the twin keeps them open, as the truth has them",
     )
     args = ap.parse_args(argv)
+    global RAYS
+    RAYS = args.rays
     # the door state is the scenario's, not the reconstruction's to guess: the varied truth
     # has its doorways open (the tour walks through them), so the twin models them open
     cfg = ReconstructConfig(structure=StructureConfig(doors_closed=args.doors_closed))
