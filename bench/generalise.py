@@ -353,7 +353,7 @@ def with_wall_materials(src: Path, dest: Path, materials: dict[str, tuple[str, f
             mat = obj.material.model_copy(update={"itu_type": itu, "thickness_m": t})
             obj = obj.model_copy(update={"material": mat, "material_name": None})
         objs.append(obj)
-    new = scene.model_copy(update={"objects": objs})
+    new = scene.model_copy(update={"objects": tuple(objs)})
     write_scene_dir(new, mesh_sources(new, src), dest, overwrite=True)
 
 
