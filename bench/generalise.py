@@ -30,8 +30,9 @@ import shutil
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -48,6 +49,9 @@ from scenekit.scan.evaluate import (
 from scenekit.scan.geometry import F64, polygon_distance
 from scenekit.scan.simulate import SimConfig, simulate_bundle
 from scenekit.scan.varied import make_varied_building
+
+if TYPE_CHECKING:
+    from scenekit.scene.model import SceneObject
 
 REPO = Path(__file__).resolve().parents[1]
 REAL = REPO.parent / "shared" / "data" / "real"
@@ -357,8 +361,8 @@ def with_wall_materials(src: Path, dest: Path, materials: dict[str, tuple[str, f
     write_scene_dir(new, mesh_sources(new, src), dest, overwrite=True)
 
 
-def _transform_scene(src: Path, dest: Path, t: F64) -> None:
-    """A copy of scene dir ``src`` with every mesh moved by the 4x4 ``t``."""
+def _moved_scene(src: Path, dest: Path, move: Callable[[SceneObject, F64], F64]) -> None:
+    """A copy of scene dir ``src`` with each object's mesh vertices (N,3) [m] ``move``d."""
     from scenekit.scene.mesh_io import read_mesh
     from scenekit.scene.scenedir import read_scene_dir, write_scene_dir
 
@@ -366,9 +370,13 @@ def _transform_scene(src: Path, dest: Path, t: F64) -> None:
     meshes: dict[str, tuple[Any, Any]] = {}
     for obj in scene.objects:
         v, f = read_mesh(src / obj.mesh)
-        moved = v.astype(np.float64) @ t[:3, :3].T + t[:3, 3]
-        meshes[obj.name] = (moved.astype(np.float32), f)
+        meshes[obj.name] = (move(obj, v.astype(np.float64)).astype(np.float32), f)
     write_scene_dir(scene, meshes, dest, overwrite=True)
+
+
+def _transform_scene(src: Path, dest: Path, t: F64) -> None:
+    """A copy of scene dir ``src`` with every mesh moved by the 4x4 ``t``."""
+    _moved_scene(src, dest, lambda _obj, v: v @ t[:3, :3].T + t[:3, 3])
 
 
 JITTER_M = 0.005
@@ -378,15 +386,9 @@ JITTER_M = 0.005
 def _jittered_scene(src: Path, dest: Path, sigma_m: float, seed: int) -> None:
     """A copy of scene dir ``src`` with each wall, window and door moved along its normal and
     each other object (but floor and ceiling) sideways, by N(0, ``sigma_m``) [m] (seeded)."""
-    from scenekit.scene.mesh_io import read_mesh
-    from scenekit.scene.scenedir import read_scene_dir, write_scene_dir
-
     rng = np.random.default_rng(seed)
-    scene = read_scene_dir(src)
-    meshes: dict[str, tuple[Any, Any]] = {}
-    for obj in scene.objects:
-        v, f = read_mesh(src / obj.mesh)
-        v = v.astype(np.float64)
+
+    def jitter(obj: SceneObject, v: F64) -> F64:
         move = np.zeros(3)
         if obj.category in ("wall", "window", "door"):
             xy = v[:, :2] - v[:, :2].mean(axis=0)
@@ -394,8 +396,9 @@ def _jittered_scene(src: Path, dest: Path, sigma_m: float, seed: int) -> None:
             move[:2] = vec[:, 0] * rng.normal(0.0, sigma_m)  # least spread: the normal
         elif obj.category not in ("floor", "ceiling"):
             move[:2] = rng.normal(0.0, sigma_m, 2)
-        meshes[obj.name] = ((v + move).astype(np.float32), f)
-    write_scene_dir(scene, meshes, dest, overwrite=True)
+        return v + move
+
+    _moved_scene(src, dest, jitter)
 
 
 EVIDENCE_KEYS = ("intensity_rel", "thickness_m", "both_faces", "exterior")

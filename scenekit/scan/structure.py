@@ -34,6 +34,7 @@ from scenekit.scan.geometry import (
     Rect,
     box_mesh,
     merge_meshes,
+    polygon_distance,
     quad_mesh,
     wall_quad,
     wall_rectangles,
@@ -395,13 +396,11 @@ def _end_xy(w: WallModel, u: float) -> F64:
     return result
 
 
-def _footprint_distance(p: F64, w: WallModel) -> float:
-    """Plan distance [m] from ``p`` (x, y) to ``w``'s footprint (its centre segment, less half
-    its thickness; negative inside)."""
+def _footprint(w: WallModel) -> F64:
+    """``w``'s footprint in plan: the (4,2) rectangle of its extent and thickness [m]."""
+    side = 0.5 * w.thickness * w.normal[:2]
     a, b = _end_xy(w, w.u0), _end_xy(w, w.u1)
-    ab = b - a
-    t = float(np.clip((p - a) @ ab / max(float(ab @ ab), 1e-12), 0.0, 1.0))
-    return float(np.linalg.norm(a + t * ab - p)) - 0.5 * w.thickness
+    return np.array([a - side, b - side, b + side, a + side])
 
 
 def _close_corners(
@@ -425,23 +424,20 @@ def _close_corners(
     for w in walls:
         for end, sign in (("u0", -1.0), ("u1", 1.0)):
             u_end = float(getattr(w, end))
-            p = _end_xy(w, u_end)
-            if any(_footprint_distance(p, o) <= free_m for o in walls if o is not w):
+            p = _end_xy(w, u_end)[None, :]
+            if any(polygon_distance(p, _footprint(o))[0] <= free_m for o in walls if o is not w):
                 continue
             if _is_exterior(w, floor) is not True:
                 continue
             best: tuple[float, WallModel, float, float] | None = None
-            d_w = w.direction[:2]
             for o in walls:
-                if o is w or abs(float(o.direction[:2] @ d_w)) > np.cos(np.radians(30.0)):
+                if o is w or abs(float(o.direction @ w.direction)) > np.cos(np.radians(30.0)):
                     continue
-                # w's centre line p + s d_w meets o's centre plane n_o . x = offset_o
-                denom = float(o.normal[:2] @ d_w)
-                s = (o.offset - float(o.normal[:2] @ p)) / denom
+                u_hit = _meeting_u(w, o)
+                s = 0.0 if u_hit is None else u_hit - u_end
                 if not 0.0 < sign * s <= reach_m:
                     continue
-                x = p + s * d_w
-                u_o = float((x - o.origin[:2]) @ o.direction[:2])
+                u_o = float(_end_xy(w, u_end + s) @ o.direction[:2])
                 beyond = max(o.u0 - u_o, u_o - o.u1, 0.0)
                 if beyond > reach_m:
                     continue
@@ -792,6 +788,15 @@ def _wall_order(w: WallModel) -> tuple[float, float, float]:
     return (-round(w.length(), 2), round(angle), round(w.offset, 2))
 
 
+def _meeting_u(w: WallModel, o: WallModel) -> float | None:
+    """Where ``w``'s centre line meets ``o``'s centre plane, as ``u`` along ``w`` [m] (None:
+    parallel)."""
+    denom = float(o.normal @ w.direction)
+    if abs(denom) < 1e-6:
+        return None
+    return (o.offset - float(o.normal @ w.origin)) / denom
+
+
 def _snap_ends(walls: list[WallModel], reach: float) -> None:
     """Extend/trim each wall end to the centre line of a perpendicular wall it meets."""
     for w in walls:
@@ -801,12 +806,8 @@ def _snap_ends(walls: list[WallModel], reach: float) -> None:
             for o in walls:
                 if o is w or abs(float(o.normal @ w.normal)) > 0.2:
                     continue
-                # where does w's centre line meet o's centre plane?
-                denom = float(o.normal @ w.direction)
-                if abs(denom) < 1e-6:
-                    continue
-                u_hit = (o.offset - float(o.normal @ w.origin)) / denom
-                if abs(u_hit - u) > reach:
+                u_hit = _meeting_u(w, o)
+                if u_hit is None or abs(u_hit - u) > reach:
                     continue
                 # the meeting point must lie on o (within reach of its extent)
                 v_on_o = float((w.origin + u_hit * w.direction) @ o.direction)
