@@ -80,6 +80,8 @@ METRICS = (
 
 RAYS: int | None = None
 """Rays per source for every trace (``--rays``); None: 3e5 with ``--quick``, else 1e6."""
+DEVICE_CEILINGS = True
+"""Hand the access point to reconstruct, as ``scenekit run`` does (``--no-device-ceilings``)."""
 
 
 def devices(seed: int, quick: bool) -> dict[str, Any]:
@@ -181,10 +183,23 @@ def one_run(
     simulate_bundle(bundle, sim_cfg, overwrite=True)
     doc = json.loads((bundle / "ground_truth" / "building.json").read_text(encoding="utf-8"))
     row["features"] = len(doc.get("features", []))
+    from scenekit.pipeline.config import PipelineConfig
+    from scenekit.pipeline.devices import reconstruct_config, transmitters_over_ceilings
+    from scenekit.rt.config import SimulationConfig
+
+    sim = SimulationConfig.model_validate(devices(seed, quick))
+    # as `scenekit run` does: the access point is known, so an inferred ceiling clears it
+    run_cfg = PipelineConfig(reconstruct=cfg or ReconstructConfig(), simulate=sim)
+    if not DEVICE_CEILINGS:
+        run_cfg = run_cfg.model_copy(
+            update={
+                "devices": run_cfg.devices.model_copy(update={"ceilings_over_transmitters": False})
+            }
+        )
     try:
         # report=False: reconstruct's own evaluation (unbounded Chamfer queries) takes
         # minutes when twin and truth are metres apart; F@5cm is computed here, bounded
-        res = reconstruct(bundle, scene, cfg, overwrite=True)
+        res = reconstruct(bundle, scene, reconstruct_config(run_cfg), overwrite=True)
     except ScenekitError as exc:
         row["error"] = str(exc)
         row["seconds"] = time.perf_counter() - t0
@@ -218,10 +233,6 @@ def one_run(
     assign(scene, twin, keep_source=False)
     walls = twin_walls(twin)
     # would `scenekit run` warn that the access point hangs over the twin's ceiling (RC011)?
-    from scenekit.pipeline.devices import transmitters_over_ceilings
-    from scenekit.rt.config import SimulationConfig
-
-    sim = SimulationConfig.model_validate(devices(seed, quick))
     row["rc011"] = bool(transmitters_over_ceilings(twin, sim))
     agreement = wall_material_agreement(doc, [(m, v) for m, v, _ in walls], align)
     row["wall_material"] = agreement["agreement"]
@@ -539,6 +550,12 @@ def main(argv: list[str] | None = None) -> int:
         help="rays per source for every trace (default 3e5 with --quick, else 1e6)",
     )
     ap.add_argument("--no-rf", action="store_true", help="skip the ray tracing")
+    ap.add_argument(
+        "--no-device-ceilings",
+        action="store_true",
+        help="reconstruct without the access point's position (devices.ceilings_over_"
+        "transmitters = false): inferred ceilings may then lie under it (RC011)",
+    )
     ap.add_argument("--no-real", action="store_true", help="skip ../shared/data/real")
     ap.add_argument("--keep", type=Path, default=None)
     ap.add_argument(
@@ -548,8 +565,9 @@ def main(argv: list[str] | None = None) -> int:
         "scenekit's default); without it the twin keeps them open, as the truth has them",
     )
     args = ap.parse_args(argv)
-    global RAYS
+    global RAYS, DEVICE_CEILINGS
     RAYS = args.rays
+    DEVICE_CEILINGS = not args.no_device_ceilings
     # the door state is the scenario's, not the reconstruction's to guess: the varied truth
     # has its doorways open (the tour walks through them), so the twin models them open
     cfg = ReconstructConfig(structure=StructureConfig(doors_closed=args.doors_closed))

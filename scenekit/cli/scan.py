@@ -155,6 +155,16 @@ def reconstruct(
             help="Cap Open3D's worker threads (default: all cores). The output is the same bytes for any value.",
         ),
     ] = None,
+    device: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--device",
+            metavar="X,Y,Z",
+            help="A device hung in the building (an access point) at X,Y,Z [m], repeatable: "
+            "an inferred ceiling over it is raised to structure.device_clearance_m above it "
+            "(`scenekit run` adds its transmitters itself).",
+        ),
+    ] = None,
 ) -> None:
     """Turn a scan bundle into a named, material-ready scene dir.
 
@@ -172,7 +182,7 @@ def reconstruct(
 
     console = err_console()
     with user_errors():
-        cfg = load_config(config)
+        cfg = load_config(config).with_devices([_xyz(v) for v in device or []])
         result = run(
             bundle, out, cfg, report=report, overwrite=force, progress=progress_bar, threads=threads
         )
@@ -202,6 +212,24 @@ def reconstruct(
             "(configure the checks in [plausibility] of the config)"
         )
         raise typer.Exit(1)
+
+
+def _xyz(value: str) -> tuple[float, float, float]:
+    """``"x,y,z"`` [m] as three finite floats, or a usage error saying what is wrong."""
+    import math
+
+    parts = value.split(",")
+    try:
+        xyz = tuple(float(p) for p in parts)
+    except ValueError:
+        xyz = ()
+    if len(xyz) != 3 or not all(math.isfinite(c) for c in xyz):
+        raise typer.BadParameter(
+            f"{value!r} is not a position: give three finite numbers in metres, "
+            "e.g. --device 4.2,1.0,3.2",
+            param_hint="--device",
+        )
+    return xyz[0], xyz[1], xyz[2]
 
 
 def register(app: typer.Typer) -> None:

@@ -66,6 +66,13 @@ class DevicesStage(_Section):
         description="drop grid/point receivers inside a closed object of the twin or the GT "
         "scene (reconstructed clutter is unpredictable); False: such receivers are an error",
     )
+    ceilings_over_transmitters: bool = Field(
+        True,
+        description="hand the transmitters' positions to reconstruct "
+        "(structure.mounted_devices_m): an inferred ceiling over one is raised to "
+        "structure.device_clearance_m above it, not left under the access point; observed "
+        "ceilings are kept (RC011 says when one is below a transmitter)",
+    )
 
 
 class FidelityStage(_Section):

@@ -7,8 +7,15 @@ from typing import Any
 
 from scenekit.pipeline.config import PipelineConfig
 from scenekit.rt.config import SimulationConfig
+from scenekit.scan.config import ReconstructConfig
 
-__all__ = ["devices_config", "points_inside", "transmitters_over_ceilings"]
+__all__ = [
+    "devices_config",
+    "height_over",
+    "points_inside",
+    "reconstruct_config",
+    "transmitters_over_ceilings",
+]
 
 
 def _closed_meshes(scene_dir: Path) -> list[tuple[str, Any]]:
@@ -62,6 +69,15 @@ def points_inside(scene_dir: Path, points: Any) -> list[tuple[int, str]]:
             for i in np.nonzero(hit.sum(axis=1) % 2 == 1)[0]:
                 found.append((start + int(i), name))
     return sorted(found)
+
+
+def reconstruct_config(cfg: PipelineConfig) -> ReconstructConfig:
+    """The reconstruct section, with the simulate transmitters added to its mounted devices
+    (``devices.ceilings_over_transmitters``): an access point the user hung at 3.2 m is
+    evidence that the ceiling over it is higher, which a level LiDAR never saw."""
+    if not cfg.devices.ceilings_over_transmitters:
+        return cfg.reconstruct
+    return cfg.reconstruct.with_devices([tx.position_m for tx in cfg.simulate.transmitters])
 
 
 def devices_config(
@@ -131,7 +147,7 @@ def transmitters_over_ceilings(scene_dir: Path, sim: SimulationConfig) -> list[s
     for tx in sim.transmitters:
         p = np.asarray(tx.position_m, dtype=np.float64)
         for name, tri, why in ceilings:
-            z = _height_over(tri, p[:2])
+            z = height_over(tri, p[:2])
             if z is not None and p[2] >= z - 0.05:
                 seen = f"inferred: {why}" if why else "observed"
                 lines.append(
@@ -142,7 +158,7 @@ def transmitters_over_ceilings(scene_dir: Path, sim: SimulationConfig) -> list[s
     return lines
 
 
-def _height_over(tri: Any, xy: Any) -> float | None:
+def height_over(tri: Any, xy: Any) -> float | None:
     """Height [m] of the triangles ``tri`` (m, 3, 3) over the point ``xy``, or None."""
     import numpy as np
 

@@ -24,7 +24,7 @@ from typing import Any
 from scenekit.dataset.layout import MANIFEST
 from scenekit.errors import LintFailedError, PlausibilityError, ScenekitError
 from scenekit.pipeline.config import PipelineConfig
-from scenekit.pipeline.devices import devices_config
+from scenekit.pipeline.devices import devices_config, reconstruct_config
 from scenekit.pipeline.stamps import (
     STAGES,
     Ledger,
@@ -107,8 +107,9 @@ class RunState:
 
 def reconstruct(run: RunState) -> None:
     """Scan bundle -> scene dir ``OUT/reconstruct`` (with its report)."""
-    cfg = run.cfg
-    key = run.key("reconstruct", tree_sha256(run.bundle), cfg.section_json("reconstruct"))
+    rc = reconstruct_config(run.cfg)  # the transmitters among its mounted devices
+    used = run.cfg.model_copy(update={"reconstruct": rc})
+    key = run.key("reconstruct", tree_sha256(run.bundle), used.section_json("reconstruct"))
     with run.ledger.stage("reconstruct", key, run.recon_dir / "scene.json") as rec:
         if rec is None:
             return
@@ -123,7 +124,7 @@ def reconstruct(run: RunState) -> None:
         r = reconstruct_bundle(
             run.bundle,
             run.recon_dir,
-            cfg.reconstruct,
+            rc,
             report=True,
             overwrite=True,
             progress=factory,

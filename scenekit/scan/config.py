@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, field_validator
 
 from scenekit.tomlfile import load_model
 
@@ -138,6 +139,19 @@ class StructureConfig(_Section):
         le=10,
         description="floor-to-ceiling height assumed when no ceiling is seen [m]",
     )
+    mounted_devices_m: tuple[tuple[FiniteFloat, FiniteFloat, FiniteFloat], ...] = Field(
+        (),
+        description="devices known to hang in the building, x y z [m] (access points; "
+        "`scenekit run` adds its transmitters): an inferred ceiling over one is raised to "
+        "device_clearance_m above it; observed ceilings are kept",
+    )
+    device_clearance_m: float = Field(
+        0.3,
+        ge=0,
+        le=2,
+        description="how far an inferred ceiling clears a mounted device under it [m] "
+        "(a ceiling-mounted access point with its bracket)",
+    )
     min_wall_length_m: float = Field(0.4, gt=0)
     min_wall_height_m: float = Field(0.8, gt=0)
     wall_gap_m: float = Field(
@@ -245,6 +259,19 @@ class ReconstructConfig(_Section):
     plausibility: PlausibilityConfig = PlausibilityConfig()
     frequency_hz: float = Field(3.5e9, gt=0, description="material choice frequency [Hz]")
     triangle_budget: int = Field(5000, ge=12)
+
+    def with_devices(self, points: Sequence[Sequence[float]]) -> ReconstructConfig:
+        """This config with ``points`` (x, y, z [m]) added to ``structure.mounted_devices_m``
+        (each once, after those already there)."""
+        known = list(self.structure.mounted_devices_m)
+        for p in points:
+            xyz = (float(p[0]), float(p[1]), float(p[2]))
+            if xyz not in known:
+                known.append(xyz)
+        if len(known) == len(self.structure.mounted_devices_m):
+            return self
+        structure = self.structure.model_copy(update={"mounted_devices_m": tuple(known)})
+        return self.model_copy(update={"structure": structure})
 
 
 def load_config(path: Path | None) -> ReconstructConfig:

@@ -142,8 +142,8 @@ def check_structure(
                 (
                     "RC003",
                     f"no ceiling plane seen over {len(guessed)} of {len(structure.rooms)} rooms "
-                    f"({area:.0f} of {total:.0f} m^2): {names}, from their wall tops or "
-                    "storey_height_prior_m",
+                    f"({area:.0f} of {total:.0f} m^2): {names}, from their wall tops, the "
+                    "transmitters under them or storey_height_prior_m",
                 )
             )
     if not structure.walls:

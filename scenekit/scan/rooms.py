@@ -31,6 +31,9 @@ MIN_COVERAGE = 0.08
 """A horizontal plane is a room's ceiling when it covers at least this share of the room."""
 MIN_SPARSE_POINTS = 20
 """Returns in one flat level above a room's walls that make it the room's ceiling."""
+MAX_DEVICE_HEIGHT_M = 10.0
+"""A device higher than this over the floor is on another storey (or outdoors): it says
+nothing about this storey's ceilings [m]."""
 
 
 @dataclass
@@ -44,6 +47,7 @@ class RoomModel:
     coverage: float  # share of the room's cells the chosen ceiling plane covers
     sensor_z: float | None  # highest sensor position inside the room [m]
     wall_top_z: float | None  # highest wall return bounding the room [m]
+    raised_by_device: bool = False  # the inferred ceiling was raised over a mounted device
 
 
 @dataclass
@@ -165,6 +169,8 @@ def room_plan(
     lowest_above_sensor_m: float,
     storey_prior_m: float,
     vertical_views: F64 | None = None,
+    devices: F64 | None = None,
+    device_clearance_m: float = 0.3,
     cell_m: float = 0.2,
 ) -> RoomPlan:
     """Segment the plan into rooms and give each its ceiling.
@@ -178,7 +184,9 @@ def room_plan(
     ``sensors`` the sensor positions (S, 3); ``cloud`` every return (N, 3), for ceilings too
     sparse for a plane fit (a double-height room seen from below); ``default_ceiling`` the
     storey-wide estimate
-    (height, why inferred) a room falls back to when it has no evidence of its own.
+    (height, why inferred) a room falls back to when it has no evidence of its own;
+    ``devices`` (D, 3) are devices known to hang in the building (access points): an
+    inferred ceiling over one is raised to ``device_clearance_m`` above it [m].
     """
     from scipy import ndimage
 
@@ -232,6 +240,9 @@ def room_plan(
     high = cloud[cloud[:, 2] > floor_z + 2.1]
     high_lab = cells_of(high[:, :2])[0] if len(high) else np.zeros(0, np.int64)
     sensor_lab = cells_of(sensors[:, :2])[0] if sensors is not None and len(sensors) else None
+    dev = np.zeros((0, 3)) if devices is None else np.asarray(devices, dtype=np.float64)
+    dev = dev[(dev[:, 2] > floor_z) & (dev[:, 2] < floor_z + MAX_DEVICE_HEIGHT_M)]
+    dev_lab = cells_of(dev[:, :2])[0] if len(dev) else np.zeros(0, np.int64)
     rooms: list[RoomModel] = []
     base_z, base_why = default_ceiling
     for label in range(1, len(keep) + 1):
@@ -268,11 +279,16 @@ def room_plan(
         if s_z is not None and s_z + lowest_above_sensor_m > z:
             z = s_z + lowest_above_sensor_m
             parts.append(f"sensor at {s_z:.2f} m")
+        d_z = float(dev[dev_lab == label, 2].max()) if (dev_lab == label).any() else None
+        raised = d_z is not None and d_z + device_clearance_m > z
+        if d_z is not None and raised:
+            z = d_z + device_clearance_m
+            parts.append(f"a transmitter at {d_z:.2f} m")
         why = base_why or "no ceiling plane seen over this room"
         if parts:
             why = f"no ceiling plane seen over this room; put at {z:.2f} m from " + ", ".join(parts)
         if s_z is None:  # no ceiling seen and never walked into: floor seen outside, no room
             labels[labels == label] = 0
             continue
-        rooms.append(RoomModel(label, n_cells * cell_area, z, why, 0.0, s_z, w_top))
+        rooms.append(RoomModel(label, n_cells * cell_area, z, why, 0.0, s_z, w_top, raised))
     return RoomPlan(axes=axes, lo=rect_lo, cell_m=cell_m, labels=labels, rooms=rooms)

@@ -1397,6 +1397,10 @@ def _room_ceilings(
     ceiling_z, ceiling_inferred = storey
     rooms: list[tuple[str, RoomModel]] = []
     if not plan.distinct:
+        # one height: the storey's, unless a mounted device raised every room's over it
+        raised = [r for r in plan.rooms if r.raised_by_device and r.ceiling_z > ceiling_z]
+        if raised:
+            ceiling_z, ceiling_inferred = raised[0].ceiling_z, raised[0].inferred
         return rooms, ceiling_z, ceiling_inferred
     for k, (room, v, f) in enumerate(plan.ceiling_meshes()):
         objects[f"ceiling_{k:03d}"] = ("ceiling", v, f)
@@ -1536,6 +1540,8 @@ def extract_structure(
             if vertical and view_origins is not None
             else None
         ),
+        devices=np.array(cfg.mounted_devices_m, dtype=np.float64).reshape(-1, 3),
+        device_clearance_m=cfg.device_clearance_m,
     )
     rooms, ceiling_z, ceiling_inferred = _room_ceilings(
         plan, walls, horizontal, used, objects, (ceiling_z, ceiling_inferred)

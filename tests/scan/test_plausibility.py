@@ -109,7 +109,7 @@ def test_rooms_whose_ceiling_was_not_seen_are_named(
     assert found["RC003"].level == "warning"
     assert found["RC003"].message == (
         "no ceiling plane seen over 1 of 2 rooms (10 of 40 m^2): ceiling_001 at 2.70 m, "
-        "from their wall tops or storey_height_prior_m"
+        "from their wall tops, the transmitters under them or storey_height_prior_m"
     )
     every = dataclasses.replace(mixed, rooms=[("ceiling_000", seen)])
     assert "RC003" not in {
@@ -170,8 +170,8 @@ def test_run_stops_before_simulating_an_implausible_twin(
 
 def test_transmitter_over_an_inferred_ceiling(level_bundle: Path, tmp_path: Path) -> None:
     """An access point hung at 2.9 m, over the level scan's ceiling inferred at 2.69 m (truth
-    2.6 m): the twin would have it radiating from above the room. RC011 says so; at level
-    error it stops the run before simulating."""
+    2.6 m), with the transmitters kept out of reconstruct: the twin would have it radiating
+    from above the room. RC011 says so; at level error it stops the run before simulating."""
     import copy
 
     from scenekit.pipeline import run
@@ -183,6 +183,7 @@ def test_transmitter_over_an_inferred_ceiling(level_bundle: Path, tmp_path: Path
     cfg = tiny_config(
         simulate=sim,
         reconstruct={"plausibility": {"level": {"RC011": "error"}}},
+        devices={"ceilings_over_transmitters": False},  # the ceiling stays under the AP
         fidelity={"enabled": False},
     )
     out = tmp_path / "run"
@@ -193,6 +194,91 @@ def test_transmitter_over_an_inferred_ceiling(level_bundle: Path, tmp_path: Path
     # under the ceiling (the tiny config's 2.3 m) nothing is said
     low = SimulationConfig.model_validate(tiny_config()["simulate"])
     assert transmitters_over_ceilings(out / "twin", low) == []
+
+
+def test_a_transmitter_raises_the_inferred_ceiling_over_it(
+    level_bundle: Path, level_scene: tuple[Path, ReconstructResult], tmp_path: Path
+) -> None:
+    """The level scan never sees its ceiling (inferred at 2.70 m). An access point the user
+    hung at 2.9 m is evidence it is higher: the inferred ceiling of the room holding it
+    clears it by device_clearance_m (3.2 m), the walls beside it reach it, and the why says
+    so; the plan's other room (behind the free-standing shelf) keeps its own. A device outside
+    the building or on another storey says nothing about this one."""
+    from scenekit.pipeline.devices import height_over
+    from scenekit.scan.config import ReconstructConfig, StructureConfig
+
+    _, plain = level_scene
+    devices = ((2.0, 1.0, 2.9), (40.0, 40.0, 3.5), (2.0, 1.5, 14.0))
+    cfg = ReconstructConfig(structure=StructureConfig(mounted_devices_m=devices))
+    out = tmp_path / "scene"
+    s = reconstruct(level_bundle, out, cfg).structure
+    assert plain.structure.ceiling_z < 2.8
+    raised = [r for _, r in s.rooms if r.raised_by_device]
+    assert len(raised) == 1 and raised[0].ceiling_z == pytest.approx(3.2, abs=1e-6)
+    assert raised[0].inferred and "a transmitter at 2.90 m" in raised[0].inferred
+    assert all(r.ceiling_z == plain.structure.ceiling_z for _, r in s.rooms if r not in raised)
+    scene = read_scene_dir(out)
+    over = []
+    for o in scene.objects:
+        if o.category == "ceiling":
+            v, f = read_mesh(out / o.mesh)
+            z = height_over(v.astype(np.float64)[f], np.array([2.0, 1.0]))
+            if z is not None:
+                over.append((z, o.evidence.inferred if o.evidence else None))
+    assert [z for z, _ in over] == [pytest.approx(3.2, abs=1e-4)]
+    assert "a transmitter at 2.90 m" in (over[0][1] or "")
+    tops = [read_mesh(out / o.mesh)[0][:, 2].max() for o in scene.objects if o.category == "wall"]
+    assert max(tops) == pytest.approx(3.2, abs=1e-3)
+    # only the ceilings moved: the same walls and openings as without the device
+    assert [(w.u0, w.u1, len(w.openings)) for w in s.walls] == [
+        (w.u0, w.u1, len(w.openings)) for w in plain.structure.walls
+    ]
+    # with nothing in the building, the reconstruction is the plain one
+    far = ReconstructConfig(structure=StructureConfig(mounted_devices_m=devices[1:]))
+    assert reconstruct(level_bundle, tmp_path / "far", far).structure.ceiling_z == (
+        plain.structure.ceiling_z
+    )
+
+
+def test_cli_reconstruct_device_option(level_bundle: Path, tmp_path: Path) -> None:
+    """``--device X,Y,Z`` is a mounted device; a malformed one is a usage error naming it,
+    before anything is written."""
+    from typer.testing import CliRunner
+
+    from scenekit.cli.main import app
+
+    out = tmp_path / "scene"
+    for bad in ("2,1", "2,1,nan", "a,b,c"):
+        res = CliRunner().invoke(
+            app, ["reconstruct", str(level_bundle), "-o", str(out), "--device", bad]
+        )
+        assert res.exit_code == 2 and "is not a position" in res.output, res.output
+        assert not out.exists()
+    res = CliRunner().invoke(
+        app, ["reconstruct", str(level_bundle), "-o", str(out), "--device", "2,1,2.9"]
+    )
+    assert res.exit_code == 0, res.output
+    why = [o.evidence.inferred for o in read_scene_dir(out).objects if o.evidence]
+    assert any("a transmitter at 2.90 m" in (w or "") for w in why)
+
+
+def test_run_hands_its_transmitters_to_reconstruct() -> None:
+    """`scenekit run` adds the simulate transmitters to the mounted devices (once, after the
+    user's own); devices.ceilings_over_transmitters = false keeps them out."""
+    from scenekit.pipeline.config import PipelineConfig
+    from scenekit.pipeline.devices import reconstruct_config
+
+    cfg = PipelineConfig.model_validate(
+        tiny_config(reconstruct={"structure": {"mounted_devices_m": [[1.0, 1.0, 2.5]]}})
+    )
+    tx = tuple(float(x) for x in cfg.simulate.transmitters[0].position_m)
+    assert reconstruct_config(cfg).structure.mounted_devices_m == ((1.0, 1.0, 2.5), tx)
+    again = cfg.model_copy(
+        update={"reconstruct": reconstruct_config(cfg)}
+    )  # already there: not added twice
+    assert reconstruct_config(again).structure.mounted_devices_m == ((1.0, 1.0, 2.5), tx)
+    off = PipelineConfig.model_validate(tiny_config(devices={"ceilings_over_transmitters": False}))
+    assert reconstruct_config(off) == off.reconstruct
 
 
 def test_cli_run_prints_the_check_and_exits_1(level_bundle: Path, tmp_path: Path) -> None:
