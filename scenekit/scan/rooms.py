@@ -200,6 +200,9 @@ def room_plan(
     occ = ndimage.binary_fill_holes(occ)
     block = _wall_cells(walls, axes, rect_lo, (nx, ny), cell_m)
     free = occ & ~block
+    # returns within a cell of a wall are the wall's: the top ring of a level LiDAR draws a
+    # flat band round a room on its walls, which is no ceiling
+    at_wall = ndimage.binary_dilation(block, iterations=1)
     labels, count = ndimage.label(free)  # 4-connected: walls close rooms, doorways included
     cell_area = cell_m * cell_m
     sizes = np.bincount(labels.ravel(), minlength=count + 1)
@@ -230,6 +233,7 @@ def room_plan(
         g = np.floor(((pts[:, :2] @ axes.T) - rect_lo) / cell_m).astype(np.int64)
         inside = (g >= 0).all(axis=1) & (g[:, 0] < nx) & (g[:, 1] < ny)
         flat = np.unique(g[inside, 0] * ny + g[inside, 1])
+        flat = flat[~at_wall.ravel()[flat]]
         plane_cells.append((z, labels.ravel()[flat]))
     wall_lab, _ = (
         cells_of(vertical_points[:, :2]) if len(vertical_points) else (np.zeros(0, np.int64), None)
@@ -238,6 +242,12 @@ def room_plan(
         seen_from, _ = cells_of(vertical_views[:, :2])
         wall_lab = np.where(seen_from == wall_lab, wall_lab, 0)
     high = cloud[cloud[:, 2] > floor_z + 2.1]
+    if len(high):
+        g = np.floor(((high[:, :2] @ axes.T) - rect_lo) / cell_m).astype(np.int64)
+        inside = (g >= 0).all(axis=1) & (g[:, 0] < nx) & (g[:, 1] < ny)
+        clear = np.ones(len(high), dtype=bool)
+        clear[inside] = ~at_wall[g[inside, 0], g[inside, 1]]
+        high = high[clear]
     high_lab = cells_of(high[:, :2])[0] if len(high) else np.zeros(0, np.int64)
     sensor_lab = cells_of(sensors[:, :2])[0] if sensors is not None and len(sensors) else None
     dev = np.zeros((0, 3)) if devices is None else np.asarray(devices, dtype=np.float64)

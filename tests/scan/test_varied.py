@@ -239,20 +239,26 @@ def _reconstruct_and_score(bundle: Path, out: Path) -> dict[str, Any]:
 
 
 def test_level_mount_twin(varied_bundle: Path, tmp_path: Path) -> None:
-    """A level LiDAR at 0.4 m never sees a ceiling: each is inferred, marked, never below the
-    sensor or the walls' tops; doorways are found as doors in one wall; windows with only
-    open land behind them are found from the rays that came back empty."""
+    """A level LiDAR at 0.4 m sees the low corridor ceiling only by a few far rays and the
+    others never: those are inferred, marked, never below the sensor or the walls' tops;
+    doorways are found as doors in one wall; windows with only open land behind them are
+    found from the rays that came back empty."""
     got = _reconstruct_and_score(varied_bundle, tmp_path / "scene")
     res = got["result"]
     assert got["ate_m"] < 0.01
     assert got["fscore_5cm"] > 0.5  # measured 0.56 (0.43 before per-room ceilings)
     assert "RC003" in got["plausibility"]
     for _, room in res.structure.rooms:
-        assert room.inferred is not None
         assert room.ceiling_z >= (room.sensor_z or 0.0) + 0.3
         assert room.wall_top_z is None or room.ceiling_z >= room.wall_top_z - 0.15
+    # the dropped corridor ceiling (2.55 m) is seen by a few far rays, sparse but true; the
+    # rest are inferred and marked (the band the top ring draws on the walls is no ceiling)
+    errors = {r["room"]: r["error_m"] for r in got["ceilings"]["rooms"]}
+    assert abs(errors["corridor"]) < 0.1
+    inferred = [r for _, r in res.structure.rooms if r.inferred is not None]
+    assert inferred and len(inferred) < len(res.structure.rooms)
     ceilings = [o for o in got["scene"].objects if o.category == "ceiling"]
-    assert ceilings and all(o.evidence and o.evidence.inferred for o in ceilings)
+    assert sum(1 for o in ceilings if o.evidence and o.evidence.inferred) == len(inferred)
     # openings match by overlap (IoU >= 0.5); corner accuracy is scored apart
     doors = got["openings"]["door"]
     assert doors["recall"] >= 0.5 and doors["precision"] >= 0.9  # measured 0.56 / 1.0

@@ -167,6 +167,7 @@ def _room(west_from: float, south_from: float) -> list[WallModel]:
     """A 6 x 4 m room's 20 cm shell (centre lines x = 0, x = 6, y = 0, y = 4) whose west wall
     starts ``west_from`` [m] north of the south-west corner and whose south wall starts
     ``south_from`` [m] east of it (their directions run north and east: u = y and u = x)."""
+
     def wall(n: tuple[float, float], offset: float, u0: float, u1: float) -> WallModel:
         return WallModel(
             normal=np.array([n[0], n[1], 0.0]), offset=offset, u0=u0, u1=u1, thickness=0.2,
