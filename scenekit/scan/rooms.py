@@ -31,6 +31,9 @@ MIN_COVERAGE = 0.08
 """A horizontal plane is a room's ceiling when it covers at least this share of the room."""
 MIN_SPARSE_POINTS = 20
 """Returns in one flat level above a room's walls that make it the room's ceiling."""
+STOREY_MAX_M = 4.0
+"""A ceiling higher than this over the floor is a hall's or an atrium's: a device under it
+raises its own room's ceiling only, not the storey's [m]."""
 MAX_DEVICE_HEIGHT_M = 10.0
 """A device higher than this over the floor is on another storey (or outdoors): it says
 nothing about this storey's ceilings [m]."""
@@ -186,7 +189,8 @@ def room_plan(
     storey-wide estimate
     (height, why inferred) a room falls back to when it has no evidence of its own;
     ``devices`` (D, 3) are devices known to hang in the building (access points): an
-    inferred ceiling over one is raised to ``device_clearance_m`` above it [m].
+    inferred ceiling over one is raised to ``device_clearance_m`` above it [m], and the
+    other inferred rooms to the highest such height within :data:`STOREY_MAX_M`.
     """
     from scipy import ndimage
 
@@ -253,6 +257,9 @@ def room_plan(
     dev = np.zeros((0, 3)) if devices is None else np.asarray(devices, dtype=np.float64)
     dev = dev[(dev[:, 2] > floor_z) & (dev[:, 2] < floor_z + MAX_DEVICE_HEIGHT_M)]
     dev_lab = cells_of(dev[:, :2])[0] if len(dev) else np.zeros(0, np.int64)
+    # the highest device in the plan under a storey's height tells the rooms nobody saw
+    in_storey = (dev_lab > 0) & (dev[:, 2] + device_clearance_m <= floor_z + STOREY_MAX_M)
+    storey_dev = float(dev[in_storey, 2].max()) if in_storey.any() else None
     rooms: list[RoomModel] = []
     base_z, base_why = default_ceiling
     for label in range(1, len(keep) + 1):
@@ -294,6 +301,12 @@ def room_plan(
         if d_z is not None and raised:
             z = d_z + device_clearance_m
             parts.append(f"a transmitter at {d_z:.2f} m")
+        elif storey_dev is not None and storey_dev + device_clearance_m > z:
+            # the storey's height: a room nobody saw is more likely as tall as the one
+            # whose access point says how tall it is than the generic prior
+            raised = True
+            z = storey_dev + device_clearance_m
+            parts.append(f"a transmitter at {storey_dev:.2f} m in another room")
         why = base_why or "no ceiling plane seen over this room"
         if parts:
             why = f"no ceiling plane seen over this room; put at {z:.2f} m from " + ", ".join(parts)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -202,42 +203,46 @@ def test_a_transmitter_raises_the_inferred_ceiling_over_it(
     """The level scan never sees its ceiling (inferred at 2.70 m). An access point the user
     hung at 2.9 m is evidence it is higher: the inferred ceiling of the room holding it
     clears it by device_clearance_m (3.2 m), the walls beside it reach it, and the why says
-    so; the plan's other room (behind the free-standing shelf) keeps its own. A device outside
-    the building or on another storey says nothing about this one."""
+    so; the plan's other room (behind the free-standing shelf), seen by nobody, takes the
+    storey's height from it. A device outside the building or on another storey says
+    nothing; one under an atrium's ceiling (over STOREY_MAX_M) raises its own room only."""
     from scenekit.pipeline.devices import height_over
     from scenekit.scan.config import ReconstructConfig, StructureConfig
 
     _, plain = level_scene
-    devices = ((2.0, 1.0, 2.9), (40.0, 40.0, 3.5), (2.0, 1.5, 14.0))
-    cfg = ReconstructConfig(structure=StructureConfig(mounted_devices_m=devices))
+    assert plain.structure.ceiling_z < 2.8 and len(plain.structure.rooms) == 1
+
+    def ceilings(devices: tuple[tuple[float, float, float], ...], out: Path) -> list[Any]:
+        cfg = ReconstructConfig(structure=StructureConfig(mounted_devices_m=devices))
+        res = reconstruct(level_bundle, out, cfg)
+        assert [(w.u0, w.u1, len(w.openings)) for w in res.structure.walls] == [
+            (w.u0, w.u1, len(w.openings)) for w in plain.structure.walls
+        ]  # only the ceilings move
+        found = []
+        for o in read_scene_dir(out).objects:
+            if o.category == "ceiling":
+                v, f = read_mesh(out / o.mesh)
+                z = height_over(v.astype(np.float64)[f], np.array([2.0, 1.0]))
+                found.append((z, float(v[:, 2].max()), o.evidence.inferred if o.evidence else ""))
+        return found
+
     out = tmp_path / "scene"
-    s = reconstruct(level_bundle, out, cfg).structure
-    assert plain.structure.ceiling_z < 2.8
-    raised = [r for _, r in s.rooms if r.raised_by_device]
-    assert len(raised) == 1 and raised[0].ceiling_z == pytest.approx(3.2, abs=1e-6)
-    assert raised[0].inferred and "a transmitter at 2.90 m" in raised[0].inferred
-    assert all(r.ceiling_z == plain.structure.ceiling_z for _, r in s.rooms if r not in raised)
-    scene = read_scene_dir(out)
-    over = []
-    for o in scene.objects:
-        if o.category == "ceiling":
-            v, f = read_mesh(out / o.mesh)
-            z = height_over(v.astype(np.float64)[f], np.array([2.0, 1.0]))
-            if z is not None:
-                over.append((z, o.evidence.inferred if o.evidence else None))
-    assert [z for z, _ in over] == [pytest.approx(3.2, abs=1e-4)]
-    assert "a transmitter at 2.90 m" in (over[0][1] or "")
-    tops = [read_mesh(out / o.mesh)[0][:, 2].max() for o in scene.objects if o.category == "wall"]
-    assert max(tops) == pytest.approx(3.2, abs=1e-3)
-    # only the ceilings moved: the same walls and openings as without the device
-    assert [(w.u0, w.u1, len(w.openings)) for w in s.walls] == [
-        (w.u0, w.u1, len(w.openings)) for w in plain.structure.walls
+    got = ceilings(((2.0, 1.0, 2.9), (40.0, 40.0, 3.5), (2.0, 1.5, 14.0)), out)
+    assert len(got) == 1  # both rooms at 3.2 m: one ceiling, as the storey is one height
+    z, top, why = got[0]
+    assert z == pytest.approx(3.2, abs=1e-4) and top == pytest.approx(3.2, abs=1e-4)
+    assert "a transmitter at 2.90 m" in (why or "")
+    tops = [
+        read_mesh(out / o.mesh)[0][:, 2].max()
+        for o in read_scene_dir(out).objects
+        if o.category == "wall"
     ]
-    # with nothing in the building, the reconstruction is the plain one
-    far = ReconstructConfig(structure=StructureConfig(mounted_devices_m=devices[1:]))
-    assert reconstruct(level_bundle, tmp_path / "far", far).structure.ceiling_z == (
-        plain.structure.ceiling_z
-    )
+    assert min(tops) == pytest.approx(3.2, abs=1e-3)
+    # an access point at 4.5 m: its room is an atrium's height, the other room keeps 2.70 m
+    atrium = ceilings(((2.0, 1.0, 4.5),), tmp_path / "atrium")
+    over = [(z, w) for z, _, w in atrium if z is not None]
+    assert [z for z, _ in over] == [pytest.approx(4.8, abs=1e-4)]
+    assert sorted(round(t, 2) for _, t, _ in atrium) == [round(plain.structure.ceiling_z, 2), 4.8]
 
 
 def test_cli_reconstruct_device_option(level_bundle: Path, tmp_path: Path) -> None:
