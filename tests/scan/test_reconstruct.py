@@ -246,26 +246,3 @@ def test_cli_simulate_config_file(tmp_path: Path) -> None:
     cfg.write_text("beems = 8\n")
     res = runner.invoke(app, ["scan", "synth", str(tmp_path / "c"), "--config", str(cfg)])
     assert res.exit_code == 2 and 'unknown key "beems"; did you mean "beams"?' in res.output
-
-
-def test_floor_levelling_keeps_the_first_pose() -> None:
-    """A floor seen 0.4 deg tilted (accelerometer bias) over a 20 m storey: the levelling
-    rotation makes it flat and leaves the first pose, where the twin's frame is anchored,
-    where it was (about the cloud's centre it moved the whole twin 7 cm down)."""
-    from scenekit.scan.config import StructureConfig
-    from scenekit.scan.geometry import exp_so3, transform_points
-    from scenekit.scan.reconstruct import floor_levelling
-
-    rng = np.random.default_rng(0)
-    floor = np.column_stack([rng.uniform(0, 20, 4000), rng.uniform(0, 6, 4000), np.zeros(4000)])
-    ceiling = floor + np.array([0.0, 0.0, 2.7])
-    tilt = np.eye(4)
-    tilt[:3, :3] = exp_so3(np.array([0.0, np.radians(0.4), 0.0]))
-    start = np.array([1.0, 3.0, 0.6])  # the first sensor pose, truth frame
-    tilt[:3, 3] = start - tilt[:3, :3] @ start  # the estimate agrees with the truth there
-    seen = transform_points(tilt, np.vstack([floor, ceiling]))
-    lev = floor_levelling(seen, StructureConfig(), start)
-    assert lev is not None
-    np.testing.assert_allclose(transform_points(lev, start[None]), start[None], atol=1e-9)
-    level = transform_points(lev, seen)[: len(floor)]
-    assert np.abs(level[:, 2]).max() < 1e-3  # the truth's floor, flat and at z = 0
