@@ -69,14 +69,12 @@ def voxel_average(points: F64, voxel: float, extra: F64 | None = None) -> tuple[
     return _avg(points), None if extra is None else _avg(extra)
 
 
-def floor_levelling(points: F64, cfg: StructureConfig, pivot: F64) -> F64 | None:
-    """The small rotation (4x4, about ``pivot`` [m]) making the floor plane exactly level.
+def floor_levelling(points: F64, cfg: StructureConfig) -> F64 | None:
+    """The small rotation (4x4, about the cloud centre) making the floor plane exactly level.
 
     Static gravity levelling is off by (horizontal accelerometer bias) / g, a few tenths of a
-    degree; the floor of a building is level to far better than that. The pivot is the first
-    pose, where the twin's frame is anchored: about the cloud's centre, 0.4 deg moved the
-    whole twin 7 cm down on a 19 m storey. None when no floor plane within
-    ``cfg.level_max_deg`` of horizontal is found in the lower half of the cloud.
+    degree; the floor of a building is level to far better than that. None when no floor
+    plane within ``cfg.level_max_deg`` of horizontal is found in the lower half of the cloud.
     """
     from scenekit.o3d import import_open3d
 
@@ -105,7 +103,8 @@ def floor_levelling(points: F64, cfg: StructureConfig, pivot: F64) -> F64 | None
 
     out = np.eye(4)
     out[:3, :3] = exp_so3(axis * angle)
-    out[:3, 3] = pivot - out[:3, :3] @ pivot
+    centre = points.mean(axis=0)
+    out[:3, 3] = centre - out[:3, :3] @ centre
     return out
 
 
@@ -367,7 +366,7 @@ def _reconstruct(
         pts, origins = clean_cloud(gcloud, cfg.clean)
         upd(2, 2)
         if cfg.structure.level_to_floor:
-            lev = floor_levelling(pts, cfg.structure, alignment.poses[0, :3, 3])
+            lev = floor_levelling(pts, cfg.structure)
             if lev is not None:
                 alignment.poses = lev @ alignment.poses
                 pts = transform_points(lev, pts)
