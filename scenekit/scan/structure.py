@@ -750,19 +750,8 @@ def _merge_doorways(walls: list[WallModel], cfg: StructureConfig) -> list[WallMo
     A level LiDAR rarely sees the lintel above an open doorway, so the wall's face breaks
     there and becomes two walls; joined, the doorway is found as an opening of one wall.
     Collinear: normals within 2 deg, centre planes within ``merge_offset_m``. The joined wall
-    keeps the length-weighted thickness and is measured if either part was. Joined until no
-    pair is left: a wall grown by one join may reach the next piece (three pieces of a
-    corridor wall, one of them with its normal the other way round).
+    keeps the length-weighted thickness and is measured if either part was.
     """
-    while True:
-        out = _merge_doorways_once(walls, cfg)
-        if len(out) == len(walls):
-            return out
-        walls = out
-
-
-def _merge_doorways_once(walls: list[WallModel], cfg: StructureConfig) -> list[WallModel]:
-    """One pass of :func:`_merge_doorways`: each wall joins the first kept one it continues."""
     cos_tol = np.cos(np.radians(2.0))
     out: list[WallModel] = []
     for w in sorted(

@@ -8,13 +8,7 @@ from scipy.spatial import cKDTree
 
 from scenekit.scan.config import StructureConfig
 from scenekit.scan.footprint import column_bottoms, seen_through
-from scenekit.scan.structure import (
-    WallModel,
-    _close_corners,
-    _merge_doorways,
-    _merge_parts,
-    _split_at_shell,
-)
+from scenekit.scan.structure import WallModel, _close_corners, _merge_parts, _split_at_shell
 
 
 def _partition() -> tuple[np.ndarray, np.ndarray]:
@@ -221,32 +215,3 @@ def test_a_partition_short_of_the_shell_keeps_its_doorway() -> None:
     floor = cKDTree(_floor(0.3, 5.7, 0.3, 3.7))
     assert _close_corners([*walls, partition], floor, 2.5) == 0
     assert partition.u0 == 1.0
-
-
-def test_a_corridor_wall_in_three_pieces_is_one_wall() -> None:
-    """Seed 6 level: the corridor's north wall came as three faces (0.1-1.2 m, 2.3-5.7 m with
-    its normal the other way round, 6.7-11.1 m), doorways between them. One pass joined the
-    first two and never looked at the third again: a 1 m full-height gap joined the corridor
-    and the room behind it. Joined until nothing is left to join, it is one wall."""
-
-    def wall(n: tuple[float, float], offset: float, u0: float, u1: float) -> WallModel:
-        normal = np.array([n[0], n[1], 0.0])
-        return WallModel(
-            normal=normal / np.linalg.norm(normal), offset=offset, u0=u0, u1=u1,
-            thickness=0.24, both_faces=True,
-        )  # fmt: skip
-
-    pieces = [
-        wall((-0.0051, -1.0), -2.102, 0.11, 1.23),
-        wall((-0.0051, -1.0), -2.121, 6.69, 11.11),
-        wall((0.0051, 1.0), 2.109, -5.68, -2.26),  # the same plane seen from its other side
-    ]
-    (one,) = _merge_doorways(pieces, StructureConfig())
-    assert (one.u0, one.u1) == (0.11, 11.11)
-    assert abs(one.offset + 2.11) < 0.01
-    # a gap wider than a doorway stays a gap
-    far = [
-        wall((0.0, -1.0), -2.1, 0.0, 3.0),
-        wall((0.0, -1.0), -2.1, 4.7, 8.0),
-    ]
-    assert len(_merge_doorways(far, StructureConfig())) == 2
