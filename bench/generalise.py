@@ -183,19 +183,17 @@ def one_run(
     simulate_bundle(bundle, sim_cfg, overwrite=True)
     doc = json.loads((bundle / "ground_truth" / "building.json").read_text(encoding="utf-8"))
     row["features"] = len(doc.get("features", []))
-    from scenekit.pipeline.config import PipelineConfig
+    from scenekit.pipeline.config import DevicesStage, PipelineConfig
     from scenekit.pipeline.devices import reconstruct_config, transmitters_over_ceilings
     from scenekit.rt.config import SimulationConfig
 
     sim = SimulationConfig.model_validate(devices(seed, quick))
     # as `scenekit run` does: the access point is known, so an inferred ceiling clears it
-    run_cfg = PipelineConfig(reconstruct=cfg or ReconstructConfig(), simulate=sim)
-    if not DEVICE_CEILINGS:
-        run_cfg = run_cfg.model_copy(
-            update={
-                "devices": run_cfg.devices.model_copy(update={"ceilings_over_transmitters": False})
-            }
-        )
+    run_cfg = PipelineConfig(
+        reconstruct=cfg or ReconstructConfig(),
+        simulate=sim,
+        devices=DevicesStage(ceilings_over_transmitters=DEVICE_CEILINGS),
+    )
     try:
         # report=False: reconstruct's own evaluation (unbounded Chamfer queries) takes
         # minutes when twin and truth are metres apart; F@5cm is computed here, bounded

@@ -197,8 +197,13 @@ def room_plan(
     shape = tuple(int(x) for x in np.maximum(np.ceil((rect_hi - rect_lo) / cell_m), 1))
     nx, ny = shape[0], shape[1]
     occ = np.zeros((nx, ny), dtype=bool)
-    ij = np.floor(((floor_xy @ axes.T) - rect_lo) / cell_m).astype(np.int64)
-    ok = (ij >= 0).all(axis=1) & (ij[:, 0] < nx) & (ij[:, 1] < ny)
+
+    def grid_cells(points_xy: F64) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.bool_]]:
+        """Grid indices (N, 2) of world points ``points_xy`` (N, 2), and which are on it."""
+        g = np.floor(((points_xy @ axes.T) - rect_lo) / cell_m).astype(np.int64)
+        return g, (g >= 0).all(axis=1) & (g[:, 0] < nx) & (g[:, 1] < ny)
+
+    ij, ok = grid_cells(floor_xy)
     occ[ij[ok, 0], ij[ok, 1]] = True
     occ = ndimage.binary_closing(occ, iterations=3, border_value=0)  # furniture shadows
     occ = ndimage.binary_fill_holes(occ)
@@ -224,8 +229,7 @@ def room_plan(
     labels = np.where(dist * cell_m <= TILE_REACH_M, labels[ii, jj], 0)
 
     def cells_of(points_xy: F64) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.bool_]]:
-        g = np.floor(((points_xy @ axes.T) - rect_lo) / cell_m).astype(np.int64)
-        inside = (g >= 0).all(axis=1) & (g[:, 0] < nx) & (g[:, 1] < ny)
+        g, inside = grid_cells(points_xy)
         lab = np.zeros(len(points_xy), dtype=np.int64)
         lab[inside] = labels[g[inside, 0], g[inside, 1]]
         return lab, inside
@@ -234,8 +238,7 @@ def room_plan(
     for z, pts in horizontal:
         if z <= floor_z + 0.5 or len(pts) == 0:
             continue
-        g = np.floor(((pts[:, :2] @ axes.T) - rect_lo) / cell_m).astype(np.int64)
-        inside = (g >= 0).all(axis=1) & (g[:, 0] < nx) & (g[:, 1] < ny)
+        g, inside = grid_cells(pts[:, :2])
         flat = np.unique(g[inside, 0] * ny + g[inside, 1])
         flat = flat[~at_wall.ravel()[flat]]
         plane_cells.append((z, labels.ravel()[flat]))
@@ -247,8 +250,7 @@ def room_plan(
         wall_lab = np.where(seen_from == wall_lab, wall_lab, 0)
     high = cloud[cloud[:, 2] > floor_z + 2.1]
     if len(high):
-        g = np.floor(((high[:, :2] @ axes.T) - rect_lo) / cell_m).astype(np.int64)
-        inside = (g >= 0).all(axis=1) & (g[:, 0] < nx) & (g[:, 1] < ny)
+        g, inside = grid_cells(high[:, :2])
         clear = np.ones(len(high), dtype=bool)
         clear[inside] = ~at_wall[g[inside, 0], g[inside, 1]]
         high = high[clear]
@@ -297,8 +299,9 @@ def room_plan(
             z = s_z + lowest_above_sensor_m
             parts.append(f"sensor at {s_z:.2f} m")
         d_z = float(dev[dev_lab == label, 2].max()) if (dev_lab == label).any() else None
-        raised = d_z is not None and d_z + device_clearance_m > z
-        if d_z is not None and raised:
+        raised = False
+        if d_z is not None and d_z + device_clearance_m > z:
+            raised = True
             z = d_z + device_clearance_m
             parts.append(f"a transmitter at {d_z:.2f} m")
         elif storey_dev is not None and storey_dev + device_clearance_m > z:

@@ -278,9 +278,7 @@ def test_run_hands_its_transmitters_to_reconstruct() -> None:
     )
     tx = tuple(float(x) for x in cfg.simulate.transmitters[0].position_m)
     assert reconstruct_config(cfg).structure.mounted_devices_m == ((1.0, 1.0, 2.5), tx)
-    again = cfg.model_copy(
-        update={"reconstruct": reconstruct_config(cfg)}
-    )  # already there: not added twice
+    again = cfg.model_copy(update={"reconstruct": reconstruct_config(cfg)})  # already there
     assert reconstruct_config(again).structure.mounted_devices_m == ((1.0, 1.0, 2.5), tx)
     off = PipelineConfig.model_validate(tiny_config(devices={"ceilings_over_transmitters": False}))
     assert reconstruct_config(off) == off.reconstruct
