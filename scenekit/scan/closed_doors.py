@@ -30,6 +30,27 @@ MAX_HEIGHT_M = 2.6  # taller: a pane in a tall window, not a door leaf [m]
 FACE_CLEAR_M = 0.03  # a leaf return lies this far inside the face planes at least [m]
 LEAF_BAND_M = 0.025  # a leaf is flat: its returns within this of their median depth [m]
 LEAF_SHARE = 0.3  # ... at least this share of the region's returns
+MIN_CELL_RETURNS = 2  # returns that make a grid cell part of a leaf
+
+
+def _face_depth(depth: F64, model: float, reach_m: float = 0.06, bin_m: float = 0.01) -> float:
+    """Where a wall face's returns are [m, along the normal from the centre plane]: the
+    median of those within 1.5 bins of the densest ``bin_m`` bin within ``reach_m`` of the
+    ``model`` depth (half the wall's thickness, signed); ``model`` when fewer than 30 are
+    there.
+
+    A leaf must lie inside the slab between the faces the scan saw, not the model's: a
+    centre plane 1.8 cm off the middle of its faces put one face's returns into the model
+    slab, and the leaf's region ran on along the wall.
+    """
+    near = depth[np.abs(depth - model) <= reach_m]
+    if len(near) < 30:
+        return model
+    counts, edges = np.histogram(
+        near, bins=np.arange(model - reach_m, model + reach_m + 1e-9, bin_m)
+    )
+    peak = 0.5 * (edges[int(np.argmax(counts))] + edges[int(np.argmax(counts)) + 1])
+    return float(np.median(near[np.abs(near - peak) <= 1.5 * bin_m]))
 
 
 def closed_doors(
@@ -50,18 +71,14 @@ def closed_doors(
     ``direction``, ``thickness`` [m]; ``cloud`` (N,3) the returns [m]; ``taken`` the openings
     already found (a doorway's reveal is not a door).
     """
-    inner = 0.5 * thickness - FACE_CLEAR_M
-    if inner <= 0.005:
-        return []
     depth = cloud @ normal - offset
     u = cloud @ direction
-    sel = (
-        (np.abs(depth) < inner)
-        & (u > span[0])
-        & (u < span[1])
-        & (cloud[:, 2] > floor_z + 0.05)
-        & (cloud[:, 2] < top_z)
-    )
+    along = (u > span[0]) & (u < span[1]) & (cloud[:, 2] > floor_z + 0.05)
+    back, front = (_face_depth(depth[along], s * 0.5 * thickness) for s in (-1.0, 1.0))
+    if front - back < 2 * FACE_CLEAR_M + 0.01:
+        return []
+    inside = (depth > back + FACE_CLEAR_M) & (depth < front - FACE_CLEAR_M)
+    sel = inside & along & (cloud[:, 2] < top_z)
     if int(sel.sum()) < 30:
         return []
     g = cfg.grid_m
@@ -70,11 +87,15 @@ def closed_doors(
     nz = max(1, int(np.ceil((top_z - floor_z) / g)))
     iu = np.clip(((pu - span[0]) / g).astype(np.int64), 0, nu - 1)
     iz = np.clip(((pz - floor_z) / g).astype(np.int64), 0, nz - 1)
-    occ = np.zeros((nu, nz), dtype=bool)
-    occ[iu, iz] = True
+    # a cell holds a leaf where MIN_CELL_RETURNS returns are: a face's stray return inside
+    # the slab is one, and a row of them beside a leaf joined it to a region too wide
+    counts = np.bincount(iu * nz + iz, minlength=nu * nz).reshape(nu, nz)
+    occ = counts >= MIN_CELL_RETURNS
     occ = ndimage.binary_closing(occ, structure=np.ones((3, 3)))
     labels, _ = ndimage.label(occ)
-    on_face = (np.abs(depth) >= inner) & (np.abs(depth) <= inner + FACE_CLEAR_M + 0.05)
+    on_face = ((depth <= back + FACE_CLEAR_M) & (depth >= back - 0.05)) | (
+        (depth >= front - FACE_CLEAR_M) & (depth <= front + 0.05)
+    )
     out: list[Rect] = []
     for k, sl in enumerate(ndimage.find_objects(labels), start=1):
         if sl is None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from scenekit.scan.closed_doors import closed_doors
 from scenekit.scan.config import StructureConfig
 from scenekit.scan.footprint import column_bottoms, seen_through
 from scenekit.scan.structure import WallModel, _close_corners, _merge_parts, _split_at_shell
@@ -215,3 +216,27 @@ def test_a_partition_short_of_the_shell_keeps_its_doorway() -> None:
     floor = cKDTree(_floor(0.3, 5.7, 0.3, 3.7))
     assert _close_corners([*walls, partition], floor, 2.5) == 0
     assert partition.u0 == 1.0
+
+
+def test_a_recessed_leaf_is_found_between_the_faces_the_scan_saw() -> None:
+    # a wall measured 0.255 m whose faces were seen at x = -0.145 and +0.109 (its centre
+    # plane x = 0 is 1.8 cm off their middle), a door leaf recessed into it at y 1.0-1.9,
+    # and a row of stray returns 3.2 cm inside the front face beside the leaf, one per cell.
+    # Half the model thickness either side, the front face's own returns lie in the slab
+    rng = np.random.default_rng(3)
+    y, z = np.meshgrid(np.arange(0.0, 4.7, 0.04), np.arange(0.02, 2.5, 0.04))
+    y, z = y.ravel(), z.ravel()
+    door = (y > 1.0) & (y < 1.9) & (z < 2.05)
+    back = np.column_stack([np.full(y.size, -0.145), y, z])
+    front = np.column_stack([np.full((~door).sum(), 0.109), y[~door], z[~door]])
+    leaf = np.column_stack([np.full(door.sum(), -0.02), y[door], z[door]])
+    cloud = np.concatenate([back, front, leaf])
+    cloud[:, 0] += rng.normal(0.0, 0.006, len(cloud))
+    stray_y = np.arange(1.95, 2.9, 0.1)
+    stray = np.column_stack([np.full(stray_y.size, 0.077), stray_y, np.full(stray_y.size, 1.2)])
+    cloud = np.concatenate([cloud, stray])
+    n, d = np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])
+    found = closed_doors(n, 0.0, d, (0.0, 4.7), 0.255, cloud, 0.0, 2.5, StructureConfig(), [])
+    assert len(found) == 1
+    (r,) = found
+    assert abs(r.u0 - 1.0) < 0.1 and abs(r.u1 - 1.9) < 0.1 and r.z1 > 1.9
