@@ -69,6 +69,7 @@ METRICS = (
     ("door_corners_ok", "door corners within 10 cm"),
     ("furniture_ratio", "furniture count twin/truth"),
     ("wall_material", "wall-material agreement"),
+    ("thickness_err_cm", "wall thickness |error| [cm]"),
     ("pg_rmse_db", "path-gain RMSE [dB]"),
     ("pg_rmse_materials_db", "  materials alone [dB]"),
     ("pg_median_abs_db", "  median |error| [dB]"),
@@ -246,6 +247,13 @@ def one_run(
         }
         for k_, truth, area, gi in agreement["matches"]
     ]
+    # the thickness measured on the walls seen from both sides, against their true wall's
+    errs = [
+        100 * abs(e["thickness_m"] - e["truth_thickness_m"])
+        for e in row["wall_evidence"]
+        if e.get("both_faces") and e.get("thickness_m") and e.get("truth_thickness_m")
+    ]
+    row["thickness_err_cm"] = float(np.median(errs)) if errs else None
     # each true wall takes the material of the twin wall that covers most of it
     carried: dict[str, tuple[float, str, float]] = {}
     for k_, _, area, gi in agreement["matches"]:
@@ -435,6 +443,21 @@ def material_tables(rows: list[dict[str, Any]]) -> str:
         tot = sum(conf[truth].values())
         cells = "".join(f"{conf[truth].get(c, 0.0):14.1f}" for c in cols)
         lines.append(f"{truth:14s}{cells}{conf[truth].get(truth, 0.0) / tot:8.1%}")
+    both = [
+        e
+        for r in rows
+        for e in r.get("wall_evidence", [])
+        if e.get("both_faces") and e.get("thickness_m") and e.get("truth_thickness_m")
+    ]
+    if both:
+        err = np.array([100 * abs(e["thickness_m"] - e["truth_thickness_m"]) for e in both])
+        area = np.array([e["area_m2"] for e in both])
+        p50, p90 = np.percentile(err, [50, 90])
+        lines.append(
+            f"thickness of the walls seen from both sides: |error| {p50:.1f} cm median, "
+            f"{p90:.1f} cm p90 ({len(both)} walls); within 2 cm: "
+            f"{area[err <= 2].sum() / area.sum():.1%} of their area"
+        )
     ev = [e for r in rows for e in r.get("wall_evidence", []) if e.get("intensity_rel") is not None]
     med: dict[str, float] = {}
     lines.append("relative LiDAR intensity by true material: median [p10, p90] (walls, m^2)")
