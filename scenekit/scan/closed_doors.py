@@ -15,6 +15,7 @@ intensity of wood and concrete differ by less than the noise of an uncalibrated 
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 from scipy import ndimage
 
 from scenekit.scan.config import StructureConfig
@@ -30,7 +31,6 @@ MAX_HEIGHT_M = 2.6  # taller: a pane in a tall window, not a door leaf [m]
 FACE_CLEAR_M = 0.03  # a leaf return lies this far inside the face planes at least [m]
 LEAF_BAND_M = 0.025  # a leaf is flat: its returns within this of their median depth [m]
 LEAF_SHARE = 0.3  # ... at least this share of the region's returns
-MIN_CELL_RETURNS = 2  # returns that make a grid cell part of a leaf
 
 
 def _face_depth(depth: F64, model: float, reach_m: float = 0.06, bin_m: float = 0.01) -> float:
@@ -87,15 +87,40 @@ def closed_doors(
     nz = max(1, int(np.ceil((top_z - floor_z) / g)))
     iu = np.clip(((pu - span[0]) / g).astype(np.int64), 0, nu - 1)
     iz = np.clip(((pz - floor_z) / g).astype(np.int64), 0, nz - 1)
-    # a cell holds a leaf where MIN_CELL_RETURNS returns are: a face's stray return inside
-    # the slab is one, and a row of them beside a leaf joined it to a region too wide
     counts = np.bincount(iu * nz + iz, minlength=nu * nz).reshape(nu, nz)
-    occ = counts >= MIN_CELL_RETURNS
-    occ = ndimage.binary_closing(occ, structure=np.ones((3, 3)))
-    labels, _ = ndimage.label(occ)
     on_face = ((depth <= back + FACE_CLEAR_M) & (depth >= back - 0.05)) | (
         (depth >= front - FACE_CLEAR_M) & (depth <= front + 0.05)
     )
+    out: list[Rect] = []
+    # regions of the cells with a return, then of those with two: a leaf seen high up at a
+    # grazing angle has cells of one return, and so has a row of a face's stray returns in
+    # the slab, which joins the leaf beside it into a region too wide for a door
+    slab, every = (pu, pz, pd, iu, iz), (u, cloud[:, 2], depth, on_face)
+    for min_returns in (1, 2):
+        occ = ndimage.binary_closing(counts >= min_returns, structure=np.ones((3, 3)))
+        labels, _ = ndimage.label(occ)
+        found = _leaves(labels, span, floor_z, top_z, g, cfg, slab, every)
+        out += [
+            r for r in found if not any(min(r.u1, t.u1) - max(r.u0, t.u0) > 0 for t in taken + out)
+        ]
+    return out
+
+
+def _leaves(
+    labels: npt.NDArray[np.int32],
+    span: tuple[float, float],
+    floor_z: float,
+    top_z: float,
+    g: float,
+    cfg: StructureConfig,
+    slab: tuple[F64, F64, F64, npt.NDArray[np.int64], npt.NDArray[np.int64]],
+    every: tuple[F64, F64, F64, npt.NDArray[np.bool_]],
+) -> list[Rect]:
+    """The door-shaped regions of ``labels`` (the wall's (u, z) grid of cell size ``g``):
+    ``slab`` the (u, z, depth, cell u, cell z) of the returns in the slab, ``every`` the
+    (u, z, depth, on a face) of all returns [m]."""
+    pu, pz, pd, iu, iz = slab
+    u, z, depth, on_face = every
     out: list[Rect] = []
     for k, sl in enumerate(ndimage.find_objects(labels), start=1):
         if sl is None:
@@ -111,13 +136,16 @@ def closed_doors(
         if float((labels[sl] == k).mean()) < 0.6:
             continue
         member = labels[iu, iz] == k
-        leaf = member & (np.abs(pd - np.median(pd[member])) < LEAF_BAND_M)
+        flat = np.abs(pd - np.median(pd[member])) < LEAF_BAND_M
+        leaf = member & flat
         if leaf.sum() < LEAF_SHARE * member.sum():  # not flat: a reveal, clutter
             continue
         lo, hi = np.percentile(pu[leaf], [1, 99])
         if not MIN_WIDTH_M <= hi - lo <= MAX_WIDTH_M:
             continue
-        top = float(np.percentile(pz[leaf], 99.5))
+        # its top from every return on it across its width: high up, seen at a grazing
+        # angle through the doorway, a leaf has cells of one return, outside the region
+        top = float(np.percentile(pz[flat & (pu >= lo) & (pu <= hi)], 99.5))
         if not cfg.door_min_height_m <= top - floor_z <= MAX_HEIGHT_M:
             continue
         # set back from the wall face beside it (a leaf is recessed; a misplaced wall's own
@@ -126,8 +154,8 @@ def closed_doors(
         beside = (
             on_face
             & (((u > lo - SIDE_M) & (u < lo)) | ((u > hi) & (u < hi + SIDE_M)))
-            & (cloud[:, 2] > floor_z + 0.1)
-            & (cloud[:, 2] < top)
+            & (z > floor_z + 0.1)
+            & (z < top)
         )
         if abs(d_leaf) > 0.005:  # off-centre: the face on the leaf's side (a centred leaf: either)
             beside &= np.sign(depth) == np.sign(d_leaf)
@@ -135,17 +163,8 @@ def closed_doors(
             continue
         # the wall face above the leaf bounds its top: halfway to its lowest return there
         inset = 0.1 * (hi - lo)
-        above = (
-            on_face
-            & (u > lo + inset)
-            & (u < hi - inset)
-            & (cloud[:, 2] > top)
-            & (cloud[:, 2] < top + 0.5)
-        )
+        above = on_face & (u > lo + inset) & (u < hi - inset) & (z > top) & (z < top + 0.5)
         if above.any():
-            top = 0.5 * (top + float(cloud[above, 2].min()))
-        rect = Rect(float(lo), float(hi), floor_z, float(min(top_z, top)))
-        if any(min(rect.u1, t.u1) - max(rect.u0, t.u0) > 0 for t in taken):
-            continue
-        out.append(rect)
+            top = 0.5 * (top + float(z[above].min()))
+        out.append(Rect(float(lo), float(hi), floor_z, float(min(top_z, top))))
     return out
