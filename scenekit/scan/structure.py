@@ -7,8 +7,9 @@ Steps (thresholds in :class:`~scenekit.scan.config.StructureConfig`):
    snapped to the dominant (Manhattan) axes when most wall area agrees, kept as they are
    otherwise; faces split where their points leave a gap;
 3. faces with opposite normals a plausible wall thickness apart are one wall (centre plane,
-   measured thickness); a face seen from one side only is a wall whose centre lies half the
-   default thickness behind it; wall ends are snapped to the walls they meet;
+   thickness measured along the stretches where both sides were seen); a face seen from
+   one side only is a wall whose centre lies half the default thickness behind it; wall
+   ends are snapped to the walls they meet;
 4. openings by visibility: a wall cell is open when most rays that cross the wall plane there
    end well beyond the wall (seen *through*); cells no ray crosses stay wall (occlusion never
    makes an opening); open regions touching the floor and tall enough are doors, others windows;
@@ -692,6 +693,34 @@ def _continues(a: _Face, b: _Face, cfg: StructureConfig) -> bool:
     return abs(a.offset - b_off) < cfg.merge_offset_m and gap <= cfg.doorway_max_width_m
 
 
+def _local_thickness(
+    side_a: list[_Face], side_b: list[_Face], ref: F64, bin_m: float = 0.5, min_points: int = 5
+) -> float | None:
+    """A wall's thickness [m] from where both its sides were seen: the median over ``bin_m``
+    stretches along it of the gap between the two sides' median offsets (each stretch with
+    ``min_points`` of both); None when no stretch has both.
+
+    Measured side against side over the whole wall, a normal fitted half a degree off puts
+    two sides seen at different places along the wall (the corridor side all along, the
+    room side in one room) centimetres too far apart or too close: 4.5 cm on a 7.7 m
+    plasterboard partition, enough to call it concrete.
+    """
+    axis = np.array([-ref[1], ref[0], 0.0])
+    pa = np.concatenate([f.points for f in side_a])
+    pb = np.concatenate([f.points for f in side_b])
+    lo = float(min((pa @ axis).min(), (pb @ axis).min()))
+    ba = np.floor((pa @ axis - lo) / bin_m).astype(np.int64)
+    bb = np.floor((pb @ axis - lo) / bin_m).astype(np.int64)
+    oa, ob = pa @ ref, pb @ ref
+    ca, cb = np.bincount(ba), np.bincount(bb)
+    common = [
+        k for k in range(min(len(ca), len(cb))) if ca[k] >= min_points and cb[k] >= min_points
+    ]
+    if not common:
+        return None
+    return float(np.median([np.median(oa[ba == k]) - np.median(ob[bb == k]) for k in common]))
+
+
 def _walls_from_faces(faces: list[_Face], cfg: StructureConfig) -> list[WallModel]:
     """Group faces into walls (opposite faces a wall thickness apart, or coplanar overlapping).
 
@@ -731,7 +760,8 @@ def _walls_from_faces(faces: list[_Face], cfg: StructureConfig) -> list[WallMode
             off_b = float(
                 np.average([frames[id(f)][0] for f in side_b], weights=[f.count for f in side_b])
             )
-            thickness = abs(off_a - off_b)
+            local = _local_thickness(side_a, side_b, ref)
+            thickness = abs(off_a - off_b if local is None else local)
             centre = 0.5 * (off_a + off_b)
             both = True
         else:
@@ -750,7 +780,10 @@ def _merge_doorways(walls: list[WallModel], cfg: StructureConfig) -> list[WallMo
     A level LiDAR rarely sees the lintel above an open doorway, so the wall's face breaks
     there and becomes two walls; joined, the doorway is found as an opening of one wall.
     Collinear: normals within 2 deg, centre planes within ``merge_offset_m``. The joined wall
-    keeps the length-weighted thickness and is measured if either part was.
+    is measured if either part was, and then has the measured parts' length-weighted
+    thickness: a part seen from one side only has a default thickness, not evidence (its
+    0.2 m on a third of a 0.15 m partition made it 0.166 m, over the plasterboard limit).
+    A part seen from one side keeps its face where it was seen.
     """
     cos_tol = np.cos(np.radians(2.0))
     out: list[WallModel] = []
@@ -770,9 +803,16 @@ def _merge_doorways(walls: list[WallModel], cfg: StructureConfig) -> list[WallMo
             if gap > cfg.doorway_max_width_m:
                 continue
             la, lb = o.length(), u1 - u0
-            o.thickness = (o.thickness * la + w.thickness * lb) / max(la + lb, 1e-9)
+            if o.both_faces == w.both_faces:
+                t = (o.thickness * la + w.thickness * lb) / max(la + lb, 1e-9)
+            else:
+                t = o.thickness if o.both_faces else w.thickness
+            # a one-sided part's seen face is half its thickness in front of its centre
+            off += 0.0 if w.both_faces else np.sign(d) * 0.5 * (w.thickness - t)
+            o_off = o.offset + (0.0 if o.both_faces else 0.5 * (o.thickness - t))
+            o.thickness = t
             o.both_faces = o.both_faces or w.both_faces
-            o.offset = (o.offset * la + off * lb) / max(la + lb, 1e-9)
+            o.offset = (o_off * la + off * lb) / max(la + lb, 1e-9)
             o.u0, o.u1 = min(o.u0, u0), max(o.u1, u1)
             merged = True
             break

@@ -9,7 +9,15 @@ from scipy.spatial import cKDTree
 from scenekit.scan.closed_doors import closed_doors
 from scenekit.scan.config import StructureConfig
 from scenekit.scan.footprint import column_bottoms, seen_through
-from scenekit.scan.structure import WallModel, _close_corners, _merge_parts, _split_at_shell
+from scenekit.scan.structure import (
+    WallModel,
+    _close_corners,
+    _Face,
+    _merge_doorways,
+    _merge_parts,
+    _split_at_shell,
+    _walls_from_faces,
+)
 
 
 def _partition() -> tuple[np.ndarray, np.ndarray]:
@@ -216,6 +224,43 @@ def test_a_partition_short_of_the_shell_keeps_its_doorway() -> None:
     floor = cKDTree(_floor(0.3, 5.7, 0.3, 3.7))
     assert _close_corners([*walls, partition], floor, 2.5) == 0
     assert partition.u0 == 1.0
+
+
+def _side(y: float, x0: float, x1: float, normal_y: float, tilt_deg: float) -> _Face:
+    """One side of a wall along x at y [m], seen over x0-x1, its normal fitted ``tilt_deg``
+    off (as RANSAC on a few thousand points can)."""
+    x, z = np.meshgrid(np.arange(x0, x1, 0.05), np.arange(0.1, 2.5, 0.1))
+    pts = np.column_stack([x.ravel(), np.full(x.size, y), z.ravel()])
+    a = np.radians(90.0 + tilt_deg) if normal_y > 0 else np.radians(-90.0 + tilt_deg)
+    n = np.array([np.cos(a), np.sin(a), 0.0])
+    u = pts @ np.array([-n[1], n[0], 0.0])
+    return _Face(
+        n, float(np.median(pts @ n)), float(u.min()), float(u.max()), 0.1, 2.4, len(pts), pts
+    )
+
+
+def test_a_partition_seen_from_one_room_is_measured_where_both_sides_are_seen() -> None:
+    # a 0.14 m plasterboard partition along y = 2.3: its corridor side seen all along its
+    # 7.7 m, its room side in the far room only (x 4.2-7.7); the corridor side's normal
+    # fitted 0.5 deg off. Side against side over the whole wall, the two sides' middles
+    # 2.1 m apart along it, that tilt adds 2.1 m * tan(0.5 deg) = 1.8 cm
+    corridor = _side(2.23, 0.0, 7.7, -1.0, 0.5)
+    room = _side(2.37, 4.2, 7.7, 1.0, 0.0)
+    (wall,) = _walls_from_faces([corridor, room], StructureConfig())
+    assert wall.both_faces and abs(wall.thickness - 0.14) < 0.005
+
+
+def test_a_part_seen_from_one_side_keeps_a_measured_partition_thin() -> None:
+    # a 0.15 m partition on y = 2.3 (centre), measured over x 0-5; its last 2.5 m, past a
+    # doorway, seen from the corridor side only (face at y = 2.225, normal -y): a default
+    # 0.2 m slab behind that face. Joined, the wall is 0.15 m, its centre where it was
+    cfg = StructureConfig()
+    measured = WallModel(np.array([0.0, 1.0, 0.0]), 2.3, 0.0, 5.0, 0.15, True)
+    t = cfg.default_wall_thickness_m
+    one_side = WallModel(np.array([0.0, -1.0, 0.0]), -(2.225 + 0.5 * t), -8.5, -6.0, t, False)
+    (wall,) = _merge_doorways([measured, one_side], cfg)
+    assert wall.both_faces and wall.thickness == 0.15
+    assert abs(wall.origin[1] - 2.3) < 1e-9 and wall.length() == 8.5
 
 
 def test_a_recessed_leaf_is_found_between_the_faces_the_scan_saw() -> None:
