@@ -247,13 +247,8 @@ def one_run(
         }
         for k_, truth, area, gi in agreement["matches"]
     ]
-    # the thickness measured on the walls seen from both sides, against their true wall's
-    errs = [
-        100 * abs(e["thickness_m"] - e["truth_thickness_m"])
-        for e in row["wall_evidence"]
-        if e.get("both_faces") and e.get("thickness_m") and e.get("truth_thickness_m")
-    ]
-    row["thickness_err_cm"] = float(np.median(errs)) if errs else None
+    errs = thickness_errors(row["wall_evidence"])
+    row["thickness_err_cm"] = float(np.median(errs[:, 0])) if len(errs) else None
     # each true wall takes the material of the twin wall that covers most of it
     carried: dict[str, tuple[float, str, float]] = {}
     for k_, _, area, gi in agreement["matches"]:
@@ -421,6 +416,17 @@ def _jittered_scene(src: Path, dest: Path, sigma_m: float, seed: int) -> None:
 EVIDENCE_KEYS = ("intensity_rel", "thickness_m", "both_faces", "exterior")
 
 
+def thickness_errors(evidence: list[dict[str, Any]]) -> F64:
+    """(|measured - true| thickness [cm], area [m^2]) (K, 2) of the matched walls seen from
+    both sides (``wall_evidence`` entries of :func:`one_run`)."""
+    rows = [
+        (100 * abs(e["thickness_m"] - e["truth_thickness_m"]), e["area_m2"])
+        for e in evidence
+        if e.get("both_faces") and e.get("thickness_m") and e.get("truth_thickness_m")
+    ]
+    return np.array(rows, dtype=np.float64).reshape(-1, 2)
+
+
 def material_tables(rows: list[dict[str, Any]]) -> str:
     """Wall area [m^2] true x assigned material over every run, and the intensity calibration.
 
@@ -443,15 +449,9 @@ def material_tables(rows: list[dict[str, Any]]) -> str:
         tot = sum(conf[truth].values())
         cells = "".join(f"{conf[truth].get(c, 0.0):14.1f}" for c in cols)
         lines.append(f"{truth:14s}{cells}{conf[truth].get(truth, 0.0) / tot:8.1%}")
-    both = [
-        e
-        for r in rows
-        for e in r.get("wall_evidence", [])
-        if e.get("both_faces") and e.get("thickness_m") and e.get("truth_thickness_m")
-    ]
-    if both:
-        err = np.array([100 * abs(e["thickness_m"] - e["truth_thickness_m"]) for e in both])
-        area = np.array([e["area_m2"] for e in both])
+    both = thickness_errors([e for r in rows for e in r.get("wall_evidence", [])])
+    if len(both):
+        err, area = both[:, 0], both[:, 1]
         p50, p90 = np.percentile(err, [50, 90])
         lines.append(
             f"thickness of the walls seen from both sides: |error| {p50:.1f} cm median, "

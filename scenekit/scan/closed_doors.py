@@ -49,7 +49,8 @@ def _face_depth(depth: F64, model: float, reach_m: float = 0.06, bin_m: float = 
     counts, edges = np.histogram(
         near, bins=np.arange(model - reach_m, model + reach_m + 1e-9, bin_m)
     )
-    peak = 0.5 * (edges[int(np.argmax(counts))] + edges[int(np.argmax(counts)) + 1])
+    k = int(np.argmax(counts))
+    peak = 0.5 * (edges[k] + edges[k + 1])
     return float(np.median(near[np.abs(near - peak) <= 1.5 * bin_m]))
 
 
