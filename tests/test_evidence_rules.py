@@ -63,6 +63,43 @@ def test_thin_interior_partition_becomes_plasterboard_with_provenance() -> None:
     assert thick.provenance is not None and thick.provenance.decided_by == "rule"
 
 
+def test_the_shell_takes_the_thickness_of_its_reveals() -> None:
+    # seen from inside only, its openings' jambs reach 0.29 m in: a measured lower bound
+    # that replaces the default rule's 0.2 m
+    shell = Evidence(thickness_m=0.29, thickness_from="reveals", exterior=True)
+    assert shell.measured_thickness_m == 0.29
+    table = load_itu_table()
+    res = assign_materials(
+        _scene(("wall_004", shell)), load_naming_rules(table=table), table, 3.5e9
+    )
+    wall = res.scene.object("wall_004")
+    assert wall.material is not None and wall.material.itu_type == "concrete"
+    assert wall.material.thickness_m == 0.29
+    assert wall.provenance is not None
+    assert "0.290 m measured from its openings' reveals" in wall.provenance.detail
+
+
+def test_a_lower_bound_shows_a_minimum_thickness_never_a_maximum(tmp_path: Path) -> None:
+    rules = tmp_path / "rules.toml"
+    rules.write_text(
+        "version = 1\n"
+        '[[rule]]\nid = "thin"\ncategory = "wall"\nmaterials = ["plasterboard"]\n'
+        "thickness_m = 0.1\npatterns = ['wall']\nwhen = { thickness_max_m = 0.3 }\n"
+        '[[rule]]\nid = "thick"\ncategory = "wall"\nmaterials = ["brick"]\n'
+        "thickness_m = 0.3\npatterns = ['wall']\nwhen = { thickness_min_m = 0.25 }\n"
+    )
+    table = load_itu_table()
+    named = load_naming_rules([rules], table=table)
+    # the same 0.27 m: between two faces it is under 0.3; as a reveal's depth it is a
+    # lower bound, so only the minimum holds
+    faces = Evidence(thickness_m=0.27, both_faces=True, thickness_from="faces")
+    reveals = Evidence(thickness_m=0.27, thickness_from="reveals")
+    found = named.match("wall_000", faces)
+    assert found is not None and found.rule.id == "thin"
+    found = named.match("wall_000", reveals)
+    assert found is not None and found.rule.id == "thick"
+
+
 def test_user_rule_on_evidence_overrides_the_default(tmp_path: Path) -> None:
     """A site whose bright interior walls are brick: the user's evidence rule comes first."""
     rules_file = tmp_path / "site.toml"

@@ -13,8 +13,8 @@ from scenekit.scene.scenedir import read_scene_dir
 from .test_pipeline_support import tiny_config
 
 # Two rooms: the corridor wall is 0.12 m, the partition between the rooms 0.08 m; both are
-# seen from both sides on the tour, so both are measured. Exterior walls are seen from inside
-# only and keep the rule's default 0.2 m.
+# seen from both sides on the tour, so both are measured. Exterior walls (0.2 m) are seen from
+# inside only: they keep the rule's default 0.2 m, or their windows' jambs a little deeper.
 CONFIG = tiny_config(
     fidelity={"enabled": False},
     report={"enabled": False},
@@ -41,6 +41,11 @@ def test_run_keeps_measured_thicknesses(tmp_path: Path, rt: ModuleType) -> None:
     values = sorted(t for t in measured.values() if t is not None)
     assert abs(values[0] - 0.08) < 0.02 and abs(values[-1] - 0.12) < 0.02, measured
 
+    reveals = {
+        o.name: o.evidence.thickness_m
+        for o in read_scene_dir(out / "reconstruct").objects
+        if o.evidence is not None and o.evidence.thickness_from == "reveals"
+    }
     twin = read_scene_dir(out / "twin")
     scene = rt.load_scene(str(out / "twin" / "scene.xml"), merge_shapes=False)
     for obj in twin.objects:
@@ -50,6 +55,10 @@ def test_run_keeps_measured_thicknesses(tmp_path: Path, rt: ModuleType) -> None:
             assert (
                 obj.provenance is not None and "measured from both faces" in obj.provenance.detail
             )
+        elif obj.name in reveals:  # a lower bound over the default, and near the truth
+            assert abs(simulated - (reveals[obj.name] or 0.0)) < 1e-3, (obj.name, simulated)
+            assert 0.2 < simulated < 0.225, (obj.name, simulated)
+            assert obj.provenance is not None and "reveals" in obj.provenance.detail
         elif obj.category == "wall":
             assert abs(simulated - 0.2) < 1e-6, (obj.name, simulated)  # the rule's default
     doc = json.loads((out / "twin" / "scene.json").read_text())

@@ -28,9 +28,9 @@ class AssignResult:
 def slab_thickness(obj: SceneObject, rule: NamingRule) -> tuple[float, str]:
     """The slab thickness [m] an object gets from ``rule``, and why ("" when it is the rule's).
 
-    A thickness measured from both faces (``obj.evidence``) beats a default or ``[site]``
-    rule's typical value; a user's own rule says what it wants explicitly, so its thickness
-    beats the measurement.
+    A thickness measured from both faces or the openings' reveals (``obj.evidence``) beats a
+    default or ``[site]`` rule's typical value; a user's own rule says what it wants
+    explicitly, so its thickness beats the measurement.
     """
     measured = obj.evidence.measured_thickness_m if obj.evidence else None
     if measured is None:
@@ -40,8 +40,9 @@ def slab_thickness(obj: SceneObject, rule: NamingRule) -> tuple[float, str]:
             f"thickness {rule.thickness_m:g} m from the user rule "
             f"(overrides the measured {measured:.3f} m)"
         )
+    how = obj.evidence.thickness_measured_by if obj.evidence else ""
     return round(measured, 4), (
-        f"thickness {measured:.3f} m measured from both faces "
+        f"thickness {measured:.3f} m measured {how} "
         f"(the rule's default {rule.thickness_m:g} m not used)"
     )
 

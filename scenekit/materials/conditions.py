@@ -11,7 +11,9 @@ Fields (all optional; the ones given must all hold):
 
 - ``exterior`` (bool): the wall bounds the building (observed floor on one side only).
 - ``both_faces`` (bool): both faces were seen.
-- ``thickness_min_m`` / ``thickness_max_m`` [m]: the thickness *measured* from both faces.
+- ``thickness_min_m`` / ``thickness_max_m`` [m]: the thickness *measured* from both faces,
+  or, for a wall seen from one side, its openings' deepest jamb. That is a lower bound (a
+  window's frame may hide the rest of its jamb), so it can show a minimum, never a maximum.
 - ``intensity_min`` / ``intensity_max``: the relative, incidence-corrected LiDAR intensity
   (1.0 = the building's walls on average).
 - ``height_min_m`` / ``height_max_m`` [m]: floor to ceiling where it stands.
@@ -63,6 +65,9 @@ class EvidenceCondition(BaseModel):
                 continue
             if value is None:
                 out.append((False, f"{name} unknown"))
+                continue
+            if name == "thickness" and hi is not None and ev.thickness_from == "reveals":
+                out.append((False, f"thickness >= {value:.3g} m (its reveals) not <= {hi:g}"))
                 continue
             ok = (lo is None or value >= lo) and (hi is None or value <= hi)
             bounds = " and ".join(

@@ -135,13 +135,15 @@ def _mark(ok: bool | None, text: str) -> str:
 
 
 def _thickness_from(mat: dict[str, Any], evidence: dict[str, Any]) -> str:
-    """'measured' when the simulated slab is the thickness measured from both faces."""
+    """'measured' when the simulated slab is the thickness measured (from both faces or the
+    openings' reveals)."""
     t, m = mat.get("thickness_m"), evidence.get("thickness_m")
     if t is None:
         return ""
-    if evidence.get("both_faces") and m is not None and abs(float(t) - float(m)) < 5e-4:
+    measured = bool(evidence.get("both_faces") or evidence.get("thickness_from"))
+    if measured and m is not None and abs(float(t) - float(m)) < 5e-4:
         return "measured"
-    return "rule" if m is None or not evidence.get("both_faces") else f"rule (measured {m:.3f})"
+    return "rule" if m is None or not measured else f"rule (measured {m:.3f})"
 
 
 def _materials(scene_json: Any) -> list[dict[str, Any]]:

@@ -65,12 +65,14 @@ def closed_doors(
     top_z: float,
     cfg: StructureConfig,
     taken: list[Rect],
+    seen_side: float | None = None,
 ) -> list[Rect]:
     """Door rectangles (wall u, z) [m] of leaves recessed into a wall.
 
     The wall is ``normal . p = offset`` (centre plane), ``span`` (u0, u1) along
     ``direction``, ``thickness`` [m]; ``cloud`` (N,3) the returns [m]; ``taken`` the openings
-    already found (a doorway's reveal is not a door).
+    already found (a doorway's reveal is not a door); ``seen_side`` (+1/-1 along ``normal``)
+    the side of its one face seen, for a wall seen from one side only (None: both seen).
     """
     depth = cloud @ normal - offset
     u = cloud @ direction
@@ -100,7 +102,7 @@ def closed_doors(
     for min_returns in (1, 2):
         occ = ndimage.binary_closing(counts >= min_returns, structure=np.ones((3, 3)))
         labels, _ = ndimage.label(occ)
-        found = _leaves(labels, span, floor_z, top_z, g, cfg, slab, every)
+        found = _leaves(labels, span, floor_z, top_z, g, cfg, slab, every, seen_side)
         out += [
             r for r in found if not any(min(r.u1, t.u1) - max(r.u0, t.u0) > 0 for t in taken + out)
         ]
@@ -116,10 +118,11 @@ def _leaves(
     cfg: StructureConfig,
     slab: tuple[F64, F64, F64, npt.NDArray[np.int64], npt.NDArray[np.int64]],
     every: tuple[F64, F64, F64, npt.NDArray[np.bool_]],
+    seen_side: float | None,
 ) -> list[Rect]:
     """The door-shaped regions of ``labels`` (the wall's (u, z) grid of cell size ``g``):
     ``slab`` the (u, z, depth, cell u, cell z) of the returns in the slab, ``every`` the
-    (u, z, depth, on a face) of all returns [m]."""
+    (u, z, depth, on a face) of all returns [m]; ``seen_side`` as in :func:`closed_doors`."""
     pu, pz, pd, iu, iz = slab
     u, z, depth, on_face = every
     out: list[Rect] = []
@@ -158,7 +161,11 @@ def _leaves(
             & (z > floor_z + 0.1)
             & (z < top)
         )
-        if abs(d_leaf) > 0.005:  # off-centre: the face on the leaf's side (a centred leaf: either)
+        if seen_side is not None:
+            # seen from one side, the face beside it is that side's: its centre is a guess
+            # (a thickness from the reveals put a leaf hung mid-wall 1 cm behind it)
+            beside &= np.sign(depth) == seen_side
+        elif abs(d_leaf) > 0.005:  # off-centre: the face on the leaf's side (centred: either)
             beside &= np.sign(depth) == np.sign(d_leaf)
         if int(beside.sum()) < MIN_BESIDE:
             continue

@@ -159,6 +159,11 @@ class StructureConfig(_Section):
     )
     max_wall_thickness_m: float = Field(0.35, gt=0)
     default_wall_thickness_m: float = Field(0.2, gt=0, description="when only one face is seen [m]")
+    thickness_from_reveals: bool = Field(
+        True,
+        description="a wall seen from one side is at least as thick as its openings' deepest "
+        "jamb: use that where it is over default_wall_thickness_m (the shell seen from inside)",
+    )
     corner_snap_m: float = Field(
         1.0,
         gt=0,

@@ -1,7 +1,7 @@
 """Evidence per reconstructed object: what the scan says about its material.
 
 A name like ``wall_003`` says nothing about what the wall is made of; the scan does: its
-thickness between two observed faces, whether it bounds the building, its height and area,
+thickness between two observed faces (or, seen from one side, its openings' deepest jamb), whether it bounds the building, its height and area,
 its openings, and how bright its faces return the LiDAR. :func:`object_evidence` turns a
 :class:`~scenekit.scan.structure.Structure` (plus the mapped cloud's intensities, when the
 bundle has them) into :class:`~scenekit.scene.model.Evidence` per object, stored in
@@ -85,6 +85,11 @@ def object_evidence(
         out[name] = Evidence(
             thickness_m=round(w.thickness, 4),
             both_faces=w.both_faces,
+            thickness_from="faces"
+            if w.both_faces
+            else "reveals"
+            if w.thickness_from_reveals
+            else None,
             exterior=w.exterior,
             height_m=round(height, 3),
             area_m2=round(mesh_area(v, f), 3),

@@ -502,6 +502,7 @@ def _reconstruct(
                 "length_m": w.length(),
                 "thickness_m": w.thickness,
                 "both_faces": w.both_faces,
+                "thickness_from_reveals": w.thickness_from_reveals,
                 "exterior": w.exterior,
             }
             for w in structure.walls

@@ -40,6 +40,7 @@ from scenekit.scan.geometry import (
     wall_quad,
     wall_rectangles,
 )
+from scenekit.scan.reveals import reveal_depth, seen_side
 from scenekit.scan.rooms import RoomModel, RoomPlan, room_plan
 
 __all__ = ["Structure", "WallModel", "extract_structure"]
@@ -88,6 +89,8 @@ class WallModel:
     """The rooms on either side (named by their ceiling objects); empty: one room only."""
     closed: list[Rect] = field(default_factory=list)
     """The door openings seen closed (a leaf recessed into the wall): always a door quad."""
+    thickness_from_reveals: bool = False
+    """Seen from one side, its thickness is its openings' deepest jamb (not the default)."""
 
     @property
     def direction(self) -> F64:
@@ -1362,6 +1365,8 @@ def _wall_objects(
             w.openings = _openings(w, r_p, r_o, floor_z, top, cfg, empty_rays)
         if path is not None:
             w.openings = _walked_through(w, w.openings, path, floor_z, top, cfg)
+        if cfg.thickness_from_reveals and not w.both_faces and w.openings:
+            _thicken_from_reveals(w, r_p, cfg)
         if cfg.find_closed_doors:
             w.closed = closed_doors(
                 w.normal,
@@ -1374,6 +1379,7 @@ def _wall_objects(
                 top,
                 cfg,
                 [r for _, r in w.openings],
+                None if w.both_faces else seen_side(w.normal, w.offset, w.thickness, r_p),
             )
             w.openings = sorted(w.openings + [("door", r) for r in w.closed], key=lambda o: o[1].u0)
         rects = wall_rectangles(w.u0, w.u1, floor_z, top, [r for _, r in w.openings])
@@ -1391,6 +1397,20 @@ def _wall_objects(
                 objects[f"door_{n_door:03d}"] = ("door", *quad_mesh(wall_quad(o, w.direction, r)))
                 n_door += 1
     return wall_names
+
+
+def _thicken_from_reveals(w: WallModel, points: F64, cfg: StructureConfig) -> None:
+    """Give ``w`` (seen from one side) its openings' deepest jamb as thickness, where that
+    is thicker than it has; its seen face stays where it was seen."""
+    side = seen_side(w.normal, w.offset, w.thickness, points)
+    face = w.offset + side * 0.5 * w.thickness
+    rects = [r for _, r in w.openings]
+    depth = reveal_depth(w.normal, face, side, w.direction, rects, points, cfg)
+    if depth is None or depth <= w.thickness:
+        return
+    w.offset = face - side * 0.5 * depth
+    w.thickness = depth
+    w.thickness_from_reveals = True
 
 
 def _clutter_points(

@@ -76,6 +76,11 @@ class Evidence(_Strict):
     both_faces: bool = Field(
         False, description="both faces were seen, so thickness_m is a measurement, not a default"
     )
+    thickness_from: Literal["faces", "reveals"] | None = Field(
+        None,
+        description="how thickness_m was measured: between the two faces seen, or (seen from "
+        "one side) as the depth of its openings' deepest jamb; None: a default unless both_faces",
+    )
     inferred: str | None = Field(
         None, description="why the object's geometry is inferred rather than observed"
     )
@@ -101,8 +106,16 @@ class Evidence(_Strict):
 
     @property
     def measured_thickness_m(self) -> float | None:
-        """The thickness [m] when it was measured from both faces, else None."""
-        return self.thickness_m if self.both_faces else None
+        """The thickness [m] when it was measured (from both faces or its openings' reveals),
+        else None."""
+        return self.thickness_m if self.both_faces or self.thickness_from else None
+
+    @property
+    def thickness_measured_by(self) -> str:
+        """How the thickness was measured, in words ("" when it was not)."""
+        if self.both_faces or self.thickness_from == "faces":
+            return "from both faces"
+        return "from its openings' reveals" if self.thickness_from == "reveals" else ""
 
 
 class SceneObject(_Strict):

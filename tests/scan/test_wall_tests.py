@@ -285,3 +285,23 @@ def test_a_recessed_leaf_is_found_between_the_faces_the_scan_saw() -> None:
     assert len(found) == 1
     (r,) = found
     assert abs(r.u0 - 1.0) < 0.1 and abs(r.u1 - 1.9) < 0.1 and r.z1 > 1.9
+
+
+def test_a_leaf_mid_wall_is_found_in_a_wall_seen_from_one_side() -> None:
+    # the shell seen from inside only: its face at x = 0.116 (viewers at x > 0), its centre
+    # plane x = 0 put half a reveal-measured 0.232 m behind it, and a door leaf hung 13 cm
+    # into the wall, 1.4 cm behind that guessed centre. The face beside the leaf is the seen
+    # one; the far face, never seen, cannot be
+    rng = np.random.default_rng(5)
+    y, z = np.meshgrid(np.arange(0.0, 4.7, 0.04), np.arange(0.02, 2.5, 0.04))
+    y, z = y.ravel(), z.ravel()
+    door = (y > 1.0) & (y < 1.9) & (z < 2.05)
+    front = np.column_stack([np.full((~door).sum(), 0.116), y[~door], z[~door]])
+    leaf = np.column_stack([np.full(door.sum(), -0.014), y[door], z[door]])
+    cloud = np.concatenate([front, leaf])
+    cloud[:, 0] += rng.normal(0.0, 0.006, len(cloud))
+    n, d = np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])
+    args = (n, 0.0, d, (0.0, 4.7), 0.232, cloud, 0.0, 2.5, StructureConfig(), [])
+    (r,) = closed_doors(*args, seen_side=1.0)
+    assert abs(r.u0 - 1.0) < 0.1 and abs(r.u1 - 1.9) < 0.1 and r.z1 > 1.9
+    assert closed_doors(*args) == []  # taken for a wall seen from both sides, it is not a leaf
