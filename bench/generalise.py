@@ -70,6 +70,7 @@ METRICS = (
     ("furniture_ratio", "furniture count twin/truth"),
     ("wall_material", "wall-material agreement"),
     ("thickness_err_cm", "wall thickness |error| [cm]"),
+    ("one_sided_thickness_err_cm", "  ... seen from one side [cm]"),
     ("pg_rmse_db", "path-gain RMSE [dB]"),
     ("pg_rmse_materials_db", "  materials alone [dB]"),
     ("pg_median_abs_db", "  median |error| [dB]"),
@@ -247,8 +248,9 @@ def one_run(
         }
         for k_, truth, area, gi in agreement["matches"]
     ]
-    errs = thickness_errors(row["wall_evidence"])
-    row["thickness_err_cm"] = float(np.median(errs[:, 0])) if len(errs) else None
+    for key, both in (("thickness_err_cm", True), ("one_sided_thickness_err_cm", False)):
+        errs = thickness_errors(row["wall_evidence"], both)
+        row[key] = float(np.median(errs[:, 0])) if len(errs) else None
     # each true wall takes the material of the twin wall that covers most of it
     carried: dict[str, tuple[float, str, float]] = {}
     for k_, _, area, gi in agreement["matches"]:
@@ -413,18 +415,26 @@ def _jittered_scene(src: Path, dest: Path, sigma_m: float, seed: int) -> None:
     _moved_scene(src, dest, jitter)
 
 
-EVIDENCE_KEYS = ("intensity_rel", "thickness_m", "both_faces", "exterior")
+EVIDENCE_KEYS = ("intensity_rel", "thickness_m", "both_faces", "thickness_from", "exterior")
 
 
-def thickness_errors(evidence: list[dict[str, Any]]) -> F64:
-    """(|measured - true| thickness [cm], area [m^2]) (K, 2) of the matched walls seen from
-    both sides (``wall_evidence`` entries of :func:`one_run`)."""
+def thickness_errors(evidence: list[dict[str, Any]], both_faces: bool = True) -> F64:
+    """(|twin - true| thickness [cm], area [m^2], from reveals 0/1) (K, 3) of the matched
+    walls seen from both sides (or, ``both_faces`` False, from one side only: their
+    thickness from their reveals or the default) (``wall_evidence`` entries of
+    :func:`one_run`)."""
     rows = [
-        (100 * abs(e["thickness_m"] - e["truth_thickness_m"]), e["area_m2"])
+        (
+            100 * abs(e["thickness_m"] - e["truth_thickness_m"]),
+            e["area_m2"],
+            float(e.get("thickness_from") == "reveals"),
+        )
         for e in evidence
-        if e.get("both_faces") and e.get("thickness_m") and e.get("truth_thickness_m")
+        if bool(e.get("both_faces")) is both_faces
+        and e.get("thickness_m")
+        and e.get("truth_thickness_m")
     ]
-    return np.array(rows, dtype=np.float64).reshape(-1, 2)
+    return np.array(rows, dtype=np.float64).reshape(-1, 3)
 
 
 def material_tables(rows: list[dict[str, Any]]) -> str:
@@ -449,7 +459,8 @@ def material_tables(rows: list[dict[str, Any]]) -> str:
         tot = sum(conf[truth].values())
         cells = "".join(f"{conf[truth].get(c, 0.0):14.1f}" for c in cols)
         lines.append(f"{truth:14s}{cells}{conf[truth].get(truth, 0.0) / tot:8.1%}")
-    both = thickness_errors([e for r in rows for e in r.get("wall_evidence", [])])
+    evidence = [e for r in rows for e in r.get("wall_evidence", [])]
+    both = thickness_errors(evidence)
     if len(both):
         err, area = both[:, 0], both[:, 1]
         p50, p90 = np.percentile(err, [50, 90])
@@ -457,6 +468,15 @@ def material_tables(rows: list[dict[str, Any]]) -> str:
             f"thickness of the walls seen from both sides: |error| {p50:.1f} cm median, "
             f"{p90:.1f} cm p90 ({len(both)} walls); within 2 cm: "
             f"{area[err <= 2].sum() / area.sum():.1%} of their area"
+        )
+    one = thickness_errors(evidence, both_faces=False)
+    if len(one):
+        err, area, rev = one[:, 0], one[:, 1], one[:, 2] > 0
+        p50, p90 = np.percentile(err, [50, 90])
+        lines.append(
+            f"thickness of the walls seen from one side: |error| {p50:.1f} cm median, "
+            f"{p90:.1f} cm p90 ({len(one)} walls, {int(rev.sum())} from their reveals); "
+            f"within 3 cm: {area[err <= 3].sum() / area.sum():.1%} of their area"
         )
     ev = [e for r in rows for e in r.get("wall_evidence", []) if e.get("intensity_rel") is not None]
     med: dict[str, float] = {}
