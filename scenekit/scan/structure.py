@@ -40,6 +40,7 @@ from scenekit.scan.geometry import (
     wall_quad,
     wall_rectangles,
 )
+from scenekit.scan.panes import grown_to_pane
 from scenekit.scan.reveals import reveal_depth, seen_side
 from scenekit.scan.rooms import RoomModel, RoomPlan, room_plan
 
@@ -990,6 +991,9 @@ def _openings(
         if rect.u0 < wall.u0 + 0.05 or rect.u1 > wall.u1 - 0.05:
             continue
         on_floor = rect.z0 <= z0 + cfg.door_max_sill_m
+        if not on_floor:  # a window: as far as its pane, where few rays reached
+            bounds = Rect(wall.u0 + 0.05, wall.u1 - 0.05, z0 + cfg.door_max_sill_m, z1)
+            rect = grown_to_pane(rect, hu, hz, hd, wall.thickness, bounds)
         if on_floor and rect.z1 - rect.z0 < cfg.door_min_height_m:
             # glass: above a doorway's open lower part, a pane inside the slab returns every
             # other ray, so the cells there do not read open; the pane's top is the door's
