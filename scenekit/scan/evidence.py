@@ -1,8 +1,9 @@
 """Evidence per reconstructed object: what the scan says about its material.
 
 A name like ``wall_003`` says nothing about what the wall is made of; the scan does: its
-thickness between two observed faces (or, seen from one side, its openings' deepest jamb), whether it bounds the building, its height and area,
-its openings, and how bright its faces return the LiDAR. :func:`object_evidence` turns a
+thickness between two observed faces (or, seen from one side, its openings' deepest
+jamb), whether it bounds the building, its height and area, its openings, and how bright
+its faces return the LiDAR. :func:`object_evidence` turns a
 :class:`~scenekit.scan.structure.Structure` (plus the mapped cloud's intensities, when the
 bundle has them) into :class:`~scenekit.scene.model.Evidence` per object, stored in
 scene.json and matched by the ``when`` conditions of material rules.
@@ -13,6 +14,8 @@ the wall normal) and divided by the median over every wall point of the bundle, 
 """
 
 from __future__ import annotations
+
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -82,14 +85,13 @@ def object_evidence(
             continue
         _, v, f = structure.objects[name]
         band = (intensity or {}).get(name)
+        how: Literal["faces", "reveals"] | None = None
+        if w.both_faces or w.thickness_from_reveals:
+            how = "faces" if w.both_faces else "reveals"
         out[name] = Evidence(
             thickness_m=round(w.thickness, 4),
             both_faces=w.both_faces,
-            thickness_from="faces"
-            if w.both_faces
-            else "reveals"
-            if w.thickness_from_reveals
-            else None,
+            thickness_from=how,
             exterior=w.exterior,
             height_m=round(height, 3),
             area_m2=round(mesh_area(v, f), 3),

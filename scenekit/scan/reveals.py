@@ -11,9 +11,9 @@ their depth behind the seen face), and takes the deepest jamb.
 That depth is a lower bound: a window's frame or pane may hide the outer part of its jambs
 (the pane in the middle of a 0.26 m wall stops them at 0.14 m), and a jamb seen at a
 grazing angle is seen only in part. So a reveal only ever makes a wall *thicker* than the
-default; shallower reveals leave the default. Over the 40 walls-with-openings runs of
-``bench/generalise.py`` (225 one-sided walls), the deepest jamb was within 3 cm of the true
-thickness on 77 % of them (40 % for the default), never more than 4 cm over it.
+default; shallower reveals leave the default. On the 225 one-sided walls with openings of
+the 40 runs of ``bench/generalise.py --quick``, the deepest jamb was within 3 cm of the
+true thickness on 80 % of them (the default on 40 %), and never more than 4 cm over it.
 """
 
 from __future__ import annotations
