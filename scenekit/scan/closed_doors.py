@@ -19,7 +19,7 @@ import numpy.typing as npt
 from scipy import ndimage
 
 from scenekit.scan.config import StructureConfig
-from scenekit.scan.geometry import F64, Rect
+from scenekit.scan.geometry import F64, FACE_CLEAR_M, Rect
 
 __all__ = ["closed_doors"]
 
@@ -28,7 +28,6 @@ MAX_WIDTH_M = 1.5
 SIDE_M = 0.4  # the wall face is looked for this far beside a leaf [m]
 MIN_BESIDE = 20  # face returns needed there
 MAX_HEIGHT_M = 2.6  # taller: a pane in a tall window, not a door leaf [m]
-FACE_CLEAR_M = 0.03  # a leaf return lies this far inside the face planes at least [m]
 LEAF_BAND_M = 0.025  # a leaf is flat: its returns within this of their median depth [m]
 LEAF_SHARE = 0.3  # ... at least this share of the region's returns
 

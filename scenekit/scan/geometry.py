@@ -11,7 +11,12 @@ import numpy.typing as npt
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
 
+FACE_CLEAR_M = 0.03
+"""A wall face's returns lie within this of its plane [m]: a return deeper inside the
+wall's slab is not on the face (a reveal, a pane, a recessed leaf)."""
+
 __all__ = [
+    "FACE_CLEAR_M",
     "Rect",
     "box_mesh",
     "exp_so3",

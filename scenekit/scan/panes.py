@@ -14,11 +14,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from scenekit.scan.geometry import F64, Rect
+from scenekit.scan.geometry import F64, FACE_CLEAR_M, Rect
 
 __all__ = ["grown_to_pane"]
 
-FACE_CLEAR_M = 0.03  # a pane return lies this far inside both face planes at least [m]
 PANE_BAND_M = 0.02  # a pane is flat: its returns within this of its median depth [m]
 MIN_PANE = 20  # pane returns needed inside the opening to trust its depth
 STOP = 2  # face returns beyond an edge that stop its growth (one may be a stray)

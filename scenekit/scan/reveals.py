@@ -21,22 +21,21 @@ from __future__ import annotations
 import numpy as np
 
 from scenekit.scan.config import StructureConfig
-from scenekit.scan.geometry import F64, Rect
+from scenekit.scan.geometry import F64, FACE_CLEAR_M, Rect
 
 __all__ = ["reveal_depth", "seen_side"]
 
 EDGE_M = 0.06  # a jamb's returns lie within this of the opening's edge, along the wall [m]
 INSET_M = 0.1  # ... and this far inside its bottom and top (away from the sill, the lintel) [m]
 MIN_RETURNS = 10  # returns a jamb needs behind the seen face to be measured
-FACE_M = 0.03  # the seen face's returns lie within this of its plane [m]
 
 
 def seen_side(normal: F64, offset: float, thickness: float, points: F64) -> float:
     """+1.0 when the wall's face at ``offset + thickness/2`` (along ``normal``) is the one
     with more returns on it, else -1.0 (``points`` (N,3) [m])."""
     d = points @ normal - offset
-    plus = int(np.sum(np.abs(d - 0.5 * thickness) < FACE_M))
-    minus = int(np.sum(np.abs(d + 0.5 * thickness) < FACE_M))
+    plus = int(np.sum(np.abs(d - 0.5 * thickness) < FACE_CLEAR_M))
+    minus = int(np.sum(np.abs(d + 0.5 * thickness) < FACE_CLEAR_M))
     return 1.0 if plus >= minus else -1.0
 
 
@@ -52,7 +51,7 @@ def reveal_depth(
     """How deep the openings' jambs reach behind the wall's seen face [m]: the deepest of
     the jambs with ``MIN_RETURNS`` returns or more, each the 98th percentile of their depth;
     None when none was measured. A jamb's returns lie within ``EDGE_M`` of the opening's
-    edge, ``INSET_M`` inside its bottom and top, and over ``FACE_M`` behind the seen face.
+    edge, ``INSET_M`` inside its bottom and top, and over ``FACE_CLEAR_M`` behind the seen face.
 
     The seen face is the plane ``normal . p = face``, its viewers on the ``side`` (+1/-1) of
     it that ``normal`` points to; ``openings`` are the wall's windows and open doorways in
@@ -62,7 +61,7 @@ def reveal_depth(
     """
     depth = side * (face - points @ normal)  # 0 on the seen face, positive into the wall
     limit = cfg.max_wall_thickness_m
-    slab = (depth > FACE_M) & (depth < limit + 0.1)
+    slab = (depth > FACE_CLEAR_M) & (depth < limit + 0.1)
     if not slab.any():
         return None
     u = points[slab] @ direction

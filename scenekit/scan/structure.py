@@ -31,6 +31,7 @@ from scenekit.scan.config import StructureConfig
 from scenekit.scan.footprint import Footprint, column_bottoms, seen_through
 from scenekit.scan.geometry import (
     F64,
+    FACE_CLEAR_M,
     I64,
     Rect,
     box_mesh,
@@ -917,7 +918,7 @@ def _openings(
     # returns well inside the slab, off both face planes: the reveal of an opening (jambs,
     # lintel soffit, sill), which lie on its edges
     hd = dp[on]
-    reveal = np.abs(hd) < 0.5 * wall.thickness - 0.03
+    reveal = np.abs(hd) < 0.5 * wall.thickness - FACE_CLEAR_M
     _vote(hit, hu - wall.u0, hz - z0, g)
     total = through + hit
     open_ = (total >= 2) & (through >= cfg.opening_min_through * np.maximum(total, 1))
@@ -1369,8 +1370,10 @@ def _wall_objects(
             w.openings = _openings(w, r_p, r_o, floor_z, top, cfg, empty_rays)
         if path is not None:
             w.openings = _walked_through(w, w.openings, path, floor_z, top, cfg)
-        if cfg.thickness_from_reveals and not w.both_faces and w.openings:
-            _thicken_from_reveals(w, r_p, cfg)
+        # the side of the one face seen (None: both seen)
+        side = None if w.both_faces else seen_side(w.normal, w.offset, w.thickness, r_p)
+        if side is not None and cfg.thickness_from_reveals and w.openings:
+            _thicken_from_reveals(w, side, r_p, cfg)
         if cfg.find_closed_doors:
             w.closed = closed_doors(
                 w.normal,
@@ -1383,7 +1386,7 @@ def _wall_objects(
                 top,
                 cfg,
                 [r for _, r in w.openings],
-                None if w.both_faces else seen_side(w.normal, w.offset, w.thickness, r_p),
+                side,
             )
             w.openings = sorted(w.openings + [("door", r) for r in w.closed], key=lambda o: o[1].u0)
         rects = wall_rectangles(w.u0, w.u1, floor_z, top, [r for _, r in w.openings])
@@ -1403,10 +1406,9 @@ def _wall_objects(
     return wall_names
 
 
-def _thicken_from_reveals(w: WallModel, points: F64, cfg: StructureConfig) -> None:
-    """Give ``w`` (seen from one side) its openings' deepest jamb as thickness, where that
-    is thicker than it has; its seen face stays where it was seen."""
-    side = seen_side(w.normal, w.offset, w.thickness, points)
+def _thicken_from_reveals(w: WallModel, side: float, points: F64, cfg: StructureConfig) -> None:
+    """Give ``w``, seen from its ``side`` (+1/-1 along its normal) only, its openings'
+    deepest jamb as thickness, where that is thicker than it has; its seen face stays."""
     face = w.offset + side * 0.5 * w.thickness
     rects = [r for _, r in w.openings]
     depth = reveal_depth(w.normal, face, side, w.direction, rects, points, cfg)

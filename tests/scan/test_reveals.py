@@ -46,6 +46,13 @@ def _one_sided() -> WallModel:
     )
 
 
+def _thicken(w: WallModel, pts: np.ndarray) -> None:
+    """What reconstruction does to a wall seen from one side: find that side, then thicken."""
+    _thicken_from_reveals(
+        w, seen_side(w.normal, w.offset, w.thickness, pts), pts, StructureConfig()
+    )
+
+
 def test_the_shell_is_as_thick_as_its_deepest_jamb() -> None:
     # the window's pane stands mid-wall and hides the outer half of its jambs; the doorway's
     # jambs run through the whole wall
@@ -58,7 +65,7 @@ def test_the_shell_is_as_thick_as_its_deepest_jamb() -> None:
         ]
     )
     w = _one_sided()
-    _thicken_from_reveals(w, pts, StructureConfig())
+    _thicken(w, pts)
     assert w.thickness_from_reveals
     assert abs(w.thickness - THICK) < 0.015, w.thickness
     # the seen face stays where it was seen; the centre moves behind it
@@ -69,7 +76,7 @@ def test_shallow_reveals_leave_the_default() -> None:
     # the jambs seen only up to a pane 12 cm in: a lower bound under the default says nothing
     pts = _wall([_jamb(r, 0.12, WINDOW.z0, WINDOW.z1) for r in (WINDOW.u0, WINDOW.u1)])
     w = _one_sided()
-    _thicken_from_reveals(w, pts, StructureConfig())
+    _thicken(w, pts)
     assert not w.thickness_from_reveals and w.thickness == 0.2 and w.offset == 5.1
 
 
@@ -89,5 +96,5 @@ def test_a_jamb_with_few_returns_is_not_measured() -> None:
     sparse = _jamb(DOOR.u0, THICK, DOOR.z0, DOOR.z1)[::70]
     assert len(sparse[sparse[:, 0] > 5.03]) < 10
     w = _one_sided()
-    _thicken_from_reveals(w, _wall([sparse]), StructureConfig())
+    _thicken(w, _wall([sparse]))
     assert not w.thickness_from_reveals and w.thickness == 0.2
